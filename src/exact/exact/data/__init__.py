@@ -1,0 +1,1 @@
+"""ExACT core: data."""

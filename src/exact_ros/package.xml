@@ -1,0 +1,23 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypelevel="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>exact_ros</name>
+  <version>0.1.0</version>
+  <description>ExACT ROS 2 nodes: thin rclpy wrappers over the exact core library.</description>
+  <maintainer email="maintainers@exact-robotics.org">ExACT maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>exact_msgs</exec_depend>
+  <exec_depend>exact</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
