@@ -50,10 +50,10 @@ fi
 
 # ---- 3. colcon build ------------------------------------------------------------------------
 # Inputs that need a rebuild with --symlink-install: messages, package manifests, setup files, the
-# list of Python files (a new module or entry point), launch files.
+# launch files, the top-level Python packages (their folders are symlinked: new modules need no rebuild).
 build_stamp=$( { cat colcon.meta exact_msgs/CMakeLists.txt exact_msgs/package.xml exact_msgs/msg/*.msg \
                      src/*/package.xml src/*/setup.py src/*/setup.cfg;
-                 find src -name '*.py' -not -path '*/__pycache__/*' | LC_ALL=C sort; } | sha256sum | cut -d' ' -f1)
+                 find src -path '*/launch/*' -type f; ls -d src/*/*/__init__.py; } | sha256sum | cut -d' ' -f1)
 if [ "$(cat build/.exact-build-stamp 2>/dev/null)" != "$build_stamp" ] || [ ! -f install/setup.bash ]; then
   log "colcon build"
   (

@@ -1,0 +1,242 @@
+"""Configuration of the ACT policy: one frozen dataclass, loaded from YAML with ``exact.config``.
+
+Two parameter files ship with the repository:
+
+- ``params/policy/paper.yaml``: the ExACT paper (Table II: KL weight 10, chunk 30, 30000 steps, lr 1e-5;
+  480x640 inputs) with the ACT sizes (hidden 512, 8 heads, feed-forward 3200, 4 encoder layers, 4 CVAE
+  encoder layers, standard ResNet-18 widths).
+- ``params/policy/cpu.yaml``: a small model that trains a ``reach`` policy in minutes on two CPU cores.
+
+Fields are grouped as: inputs/outputs, transformer, CVAE and loss, backbone, optimisation, inference.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from exact.config import ConfigError, from_dict, load_dataclass, to_dict, write_yaml
+
+#: Image streams the policy knows: the front camera and the dig-zone and dump-zone LiDAR elevation maps
+#: (rendered as 3-channel images, as in the paper).
+STREAM_NAMES: tuple[str, ...] = ('camera', 'dig', 'dump')
+ACTION_MODES: tuple[str, ...] = ('valve', 'joint')
+NORM_TYPES: tuple[str, ...] = ('group', 'batch', 'frozen_batch')
+ENSEMBLE_MODES: tuple[str, ...] = ('ensemble', 'off')
+AUTOCAST_DTYPES: tuple[str, ...] = ('none', 'bfloat16')
+ACTIVATIONS: tuple[str, ...] = ('relu', 'gelu')
+
+#: Fields that define what a trained policy consumes and produces: a checkpoint is only usable by a caller
+#: whose inputs agree on all of them (see ``exact.policy.checkpoint``).
+INPUT_FIELDS: tuple[str, ...] = ('image_streams', 'image_height', 'image_width', 'action_mode', 'state_dim',
+                                 'action_dim', 'chunk_size')
+
+
+@dataclass(frozen=True)
+class PolicyConfig:
+    """ACT policy (model, loss, optimisation and inference settings).
+
+    Inputs and outputs:
+        image_streams: Image inputs in the order they are tokenised, names from ``STREAM_NAMES``: 'camera'
+            (front camera RGB), 'dig' and 'dump' (elevation maps of the dig and dump zones). The paper feeds the
+            elevation maps only for tasks that dig and dump, so ``reach`` uses ('camera',) alone.
+        image_height: Height every stream is resized to before the backbone [px]; >= 32.
+        image_width: Width every stream is resized to before the backbone [px]; >= 32. The backbone has stride
+            32, so each stream gives ceil(H/32) * ceil(W/32) tokens (480x640 -> 15x20 = 300).
+        action_mode: 'valve' (actions are valve commands [counts], paper tasks reach and dig_dump) or 'joint'
+            (actions are target joint positions [rad], task dig_dump_return).
+        state_dim: Length of the joint-state input (swing, boom, stick, bucket positions [rad]).
+        action_dim: Length of one action (one value per joint).
+        chunk_size: Number of future actions predicted per query (k in ACT; 30 steps = 3 s at 10 Hz).
+
+    Transformer:
+        hidden_dim: Token width D of every transformer; a multiple of 4 (2D sine embedding) and of ``num_heads``.
+        num_heads: Attention heads in every transformer layer.
+        ff_dim: Width of the feed-forward block in every transformer layer.
+        encoder_layers: Layers of the observation encoder.
+        decoder_layers: Layers of the action decoder; all of them feed the head (see ``exact.policy.act``
+            for why 1 reproduces the original ACT's effective computation).
+        dropout: Dropout in attention and feed-forward blocks during training.
+        pre_norm: True puts LayerNorm before attention/feed-forward (pre-norm, more stable for deep stacks);
+            False is the DETR/ACT post-norm layout.
+        activation: Non-linearity of the feed-forward blocks, 'relu' (ACT) or 'gelu'.
+
+    CVAE and loss:
+        use_vae: True trains the CVAE encoder (ACT); False drops it and always uses z = 0 (the ACT ablation).
+        cvae_encoder_layers: Layers of the CVAE encoder over [CLS, joints, action chunk].
+        latent_dim: Size of the style variable z.
+        kl_weight: Weight beta of the KL term in the loss (ExACT Table II: 10).
+
+    Backbone (ResNet-18 layout, BasicBlock, blocks per stage ``backbone_blocks``, stride 32 at the last stage):
+        backbone_base_width: Channels of the stem and first stage; the stages use 1x, 2x, 4x, 8x of it
+            (64 is the standard ResNet-18, so its last stage has 512 channels).
+        backbone_blocks: BasicBlocks per stage (ResNet-18: 2, 2, 2, 2); four stages.
+        backbone_norm: 'group' (GroupNorm, the default: there are no pretrained weights here and training
+            from scratch with small batches suits GroupNorm; BatchNorm statistics of batch 8 are noisy, and a
+            frozen BatchNorm only makes sense over pretrained statistics), 'batch' (trainable BatchNorm) or
+            'frozen_batch' (BatchNorm with fixed statistics, as in ACT/DETR; requires ``backbone_weights``).
+        norm_groups: GroupNorm groups per layer; must divide ``backbone_base_width``.
+        backbone_weights: Path of a LOCAL state-dict file for the backbone (torchvision ResNet-18 key names,
+            'fc.*' ignored); None trains from random initialisation. Nothing is ever downloaded.
+
+    Optimisation (read by the trainer):
+        lr: AdamW learning rate of the transformer and heads (ExACT Table II: 1e-5).
+        backbone_lr: AdamW learning rate of the backbone; None uses ``lr``.
+        weight_decay: AdamW weight decay.
+        batch_size: Samples (observation + action chunk) per optimisation step.
+        training_steps: Number of optimisation steps (ExACT Table II: 30000).
+        grad_clip_norm: Clip the global gradient norm to this value; 0 disables clipping.
+        seed: Seed of every random generator the trainer uses (initialisation, sampling, dropout).
+
+    Inference:
+        temporal_ensemble_m: Decay m of the ensemble weights w_i = exp(-m * i), i = 0 the oldest prediction.
+        temporal_ensemble_mode: 'ensemble' (query every step, average overlapping chunks) or 'off'
+            (query every ``chunk_size`` steps and run each chunk open loop).
+        device: torch device string of the model ('cpu', 'cuda', 'cuda:1', ...).
+        inference_autocast: 'none' (fp32) or 'bfloat16' (torch.autocast at inference; fast on CPUs with AMX).
+        channels_last: Run the backbone in channels-last memory format at inference (faster on CPU).
+    """
+
+    # inputs and outputs
+    image_streams: tuple[str, ...] = ('camera',)
+    image_height: int = 480
+    image_width: int = 640
+    action_mode: str = 'valve'
+    state_dim: int = 4
+    action_dim: int = 4
+    chunk_size: int = 30
+    # transformer
+    hidden_dim: int = 512
+    num_heads: int = 8
+    ff_dim: int = 3200
+    encoder_layers: int = 4
+    decoder_layers: int = 1
+    dropout: float = 0.1
+    pre_norm: bool = False
+    activation: str = 'relu'
+    # CVAE and loss
+    use_vae: bool = True
+    cvae_encoder_layers: int = 4
+    latent_dim: int = 32
+    kl_weight: float = 10.0
+    # backbone
+    backbone_base_width: int = 64
+    backbone_blocks: tuple[int, ...] = (2, 2, 2, 2)
+    backbone_norm: str = 'group'
+    norm_groups: int = 32
+    backbone_weights: str | None = None
+    # optimisation
+    lr: float = 1e-5
+    backbone_lr: float | None = None
+    weight_decay: float = 1e-4
+    batch_size: int = 8
+    training_steps: int = 30000
+    grad_clip_norm: float = 0.0
+    seed: int = 0
+    # inference
+    temporal_ensemble_m: float = 0.01
+    temporal_ensemble_mode: str = 'ensemble'
+    device: str = 'cpu'
+    inference_autocast: str = 'none'
+    channels_last: bool = False
+
+    def __post_init__(self) -> None:
+        streams = tuple(self.image_streams)
+        object.__setattr__(self, 'image_streams', streams)
+        object.__setattr__(self, 'backbone_blocks', tuple(self.backbone_blocks))
+        if not streams:
+            raise ValueError('image_streams: at least one stream is needed')
+        for name in streams:
+            if name not in STREAM_NAMES:
+                raise ValueError(f'image_streams: unknown stream {name!r}; known: {list(STREAM_NAMES)}')
+        if len(set(streams)) != len(streams):
+            raise ValueError(f'image_streams: duplicate stream in {list(streams)}')
+        for name in ('image_height', 'image_width'):
+            if getattr(self, name) < 32:
+                raise ValueError(f'{name}: must be >= 32 (backbone stride), got {getattr(self, name)}')
+        _choice('action_mode', self.action_mode, ACTION_MODES)
+        for name in ('state_dim', 'action_dim', 'chunk_size', 'hidden_dim', 'num_heads', 'ff_dim',
+                     'encoder_layers', 'decoder_layers', 'cvae_encoder_layers', 'latent_dim',
+                     'backbone_base_width', 'norm_groups', 'batch_size', 'training_steps'):
+            if getattr(self, name) < 1:
+                raise ValueError(f'{name}: must be >= 1, got {getattr(self, name)}')
+        if self.hidden_dim % 4:
+            raise ValueError(f'hidden_dim: must be a multiple of 4 (2D sine embedding), got {self.hidden_dim}')
+        if self.hidden_dim % self.num_heads:
+            raise ValueError(f'hidden_dim: {self.hidden_dim} is not divisible by num_heads {self.num_heads}')
+        if not 0.0 <= self.dropout < 1.0:
+            raise ValueError(f'dropout: must be in [0, 1), got {self.dropout}')
+        _choice('activation', self.activation, ACTIVATIONS)
+        if self.kl_weight < 0:
+            raise ValueError(f'kl_weight: must be >= 0, got {self.kl_weight}')
+        if len(self.backbone_blocks) != 4 or min(self.backbone_blocks) < 1:
+            raise ValueError(f'backbone_blocks: four stages of >= 1 block, got {list(self.backbone_blocks)}')
+        _choice('backbone_norm', self.backbone_norm, NORM_TYPES)
+        if self.backbone_norm == 'group' and self.backbone_base_width % self.norm_groups:
+            raise ValueError(f'norm_groups: {self.norm_groups} does not divide backbone_base_width '
+                             f'{self.backbone_base_width}')
+        if self.backbone_norm == 'frozen_batch' and self.backbone_weights is None:
+            raise ValueError('backbone_norm: frozen_batch keeps BatchNorm statistics fixed and needs '
+                             'backbone_weights (a local file) to take them from')
+        if self.lr <= 0:
+            raise ValueError(f'lr: must be > 0, got {self.lr}')
+        if self.backbone_lr is not None and self.backbone_lr < 0:
+            raise ValueError(f'backbone_lr: must be >= 0 or null, got {self.backbone_lr}')
+        if self.weight_decay < 0:
+            raise ValueError(f'weight_decay: must be >= 0, got {self.weight_decay}')
+        if self.grad_clip_norm < 0:
+            raise ValueError(f'grad_clip_norm: must be >= 0 (0 = off), got {self.grad_clip_norm}')
+        if self.temporal_ensemble_m < 0:
+            raise ValueError(f'temporal_ensemble_m: must be >= 0, got {self.temporal_ensemble_m}')
+        _choice('temporal_ensemble_mode', self.temporal_ensemble_mode, ENSEMBLE_MODES)
+        _choice('inference_autocast', self.inference_autocast, AUTOCAST_DTYPES)
+        if not self.device:
+            raise ValueError('device: empty device string')
+
+    @property
+    def num_streams(self) -> int:
+        """Number of image streams."""
+        return len(self.image_streams)
+
+    @property
+    def tokens_per_stream(self) -> int:
+        """Image tokens per stream after the stride-32 backbone."""
+        return _ceil_div(self.image_height, 32) * _ceil_div(self.image_width, 32)
+
+    def replace(self, **changes: Any) -> PolicyConfig:
+        """Copy with some fields changed (checks run again)."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """YAML-safe mapping of all fields (tuples become lists)."""
+        return to_dict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], where: str = 'policy') -> PolicyConfig:
+        """Build from a mapping; unknown keys and failed checks raise ``ConfigError`` naming ``where``."""
+        return from_dict(cls, data, where)
+
+
+def load_policy_config(path: str | Path, section: str | None = None) -> PolicyConfig:
+    """Load a ``PolicyConfig`` from YAML ``path`` (optionally one top-level ``section``)."""
+    return load_dataclass(PolicyConfig, path, section)
+
+
+def save_policy_config(path: str | Path, config: PolicyConfig) -> None:
+    """Write ``config`` as YAML (all fields)."""
+    write_yaml(path, config.to_dict())
+
+
+def _choice(name: str, value: str, allowed: tuple[str, ...]) -> None:
+    if value not in allowed:
+        raise ValueError(f'{name}: {value!r} is not one of {list(allowed)}')
+
+
+def _ceil_div(a: int, b: int) -> int:
+    return -(-a // b)
+
+
+__all__ = ['ACTION_MODES', 'INPUT_FIELDS', 'STREAM_NAMES', 'ConfigError', 'PolicyConfig', 'load_policy_config',
+           'save_policy_config']

@@ -1,0 +1,1 @@
+"""Node entry points (console_scripts): one module per node."""
