@@ -85,7 +85,8 @@ def sample_messages():
         (schema.JOINT_TARGET, schema.JOINT_STATE_TYPE, bagio.make_joint_state(T0, [0.0, 0.5, 1.0, 1.5])),
         (schema.CAMERA_FRONT, schema.COMPRESSED_IMAGE_TYPE,
          bagio.make_compressed_image(T0, rng.integers(0, 255, (12, 16, 3), dtype=np.uint8))),
-        (schema.ELEVATION_DIG, schema.IMAGE_TYPE, bagio.make_image(T0, rng.integers(0, 255, (6, 8, 3), dtype=np.uint8))),
+        (schema.ELEVATION_DIG, schema.IMAGE_TYPE,
+         bagio.make_image(T0, rng.integers(0, 255, (6, 8, 3), dtype=np.uint8))),
         (schema.ELEVATION_DUMP, schema.IMAGE_TYPE, bagio.make_image(T0, np.zeros((6, 8, 3), dtype=np.uint8))),
         (schema.LIDAR_POINTS, schema.POINT_CLOUD_TYPE, bagio.make_point_cloud(T0, rng.normal(size=(50, 3)))),
     ]

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from exact_msgs.msg import ActionChunk, BridgeStatus, ValveCommand
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import CompressedImage, Image, JointState, PointCloud2, PointField
 
 from exact.data import bagio, schema
+from exact_msgs.msg import ActionChunk, BridgeStatus, ValveCommand
 
 
 def rclpy_samples():

@@ -5,10 +5,10 @@ from __future__ import annotations
 import signal
 
 import numpy as np
-from exact_msgs.msg import ValveCommand
-from rosutil import RosContext, start_node
 
 from exact.constants import NEUTRAL
+from exact_msgs.msg import ValveCommand
+from rosutil import RosContext, start_node
 
 
 def test_valve_command_from_another_process():

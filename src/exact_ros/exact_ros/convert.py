@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from exact.constants import JOINT_NAMES
 from sensor_msgs.msg import JointState
 
+from exact.constants import JOINT_NAMES
 from exact_msgs.msg import ValveCommand
 
 

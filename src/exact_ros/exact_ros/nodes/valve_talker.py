@@ -5,11 +5,11 @@ from __future__ import annotations
 import math
 
 import rclpy
-from exact.constants import NEUTRAL
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
+from exact.constants import NEUTRAL
 from exact_msgs.msg import ValveCommand
 from exact_ros.convert import valve_msg
 
