@@ -16,4 +16,6 @@ export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-42}"
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 export ROS_LOG_DIR="${ROS_LOG_DIR:-$_exact_root/log/ros}"
 export EXACT_ROOT="$_exact_root"
+# the `exact` command line (console script of the core package)
+export PATH="$_exact_root/install/exact/lib/exact:$PATH"
 unset _exact_root _exact_nounset

@@ -9,7 +9,7 @@ import exact
 CHECK = r'''
 import importlib, pkgutil, sys
 import exact
-names = ['exact'] + [m.name for m in pkgutil.walk_packages(exact.__path__, 'exact.')]
+names = ['exact'] + [m.name for m in pkgutil.walk_packages(exact.__path__, 'exact.') if not m.name.endswith('__main__')]
 for name in names:
     importlib.import_module(name)
 ros = sorted(m for m in sys.modules if m.split('.')[0] in ('rclpy', 'rosidl_runtime_py', 'exact_msgs', 'sensor_msgs',
@@ -24,7 +24,8 @@ def test_core_imports_no_ros():
     assert out.returncode == 0, out.stderr
     n_modules = int(out.stdout.split()[0])
     # every module of the core was imported
-    assert n_modules == 1 + len(list(pkgutil.walk_packages(exact.__path__, 'exact.')))
+    modules = [m for m in pkgutil.walk_packages(exact.__path__, 'exact.') if not m.name.endswith('__main__')]
+    assert n_modules == 1 + len(modules)
     assert n_modules >= 5
 
 

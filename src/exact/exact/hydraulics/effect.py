@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import types
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
@@ -107,7 +108,8 @@ class Effect:
 
     Class attributes a subclass sets:
         type_name: Registered YAML name ('dead_zone'); a plugin loaded by import path may leave it empty
-            (its YAML names it by ``plugin:``) and then defaults to the class name.
+            (its YAML names it by ``plugin:``). It is also the default effect name (prefix of the parameter
+            names); without it the default is the class name in snake case (Stiction -> 'stiction').
         stage: 'command', 'velocity' or 'measurement'.
         params: The ``Param`` declarations.
         Options: Frozen dataclass of non-fitted settings (default: none).
@@ -144,12 +146,13 @@ class Effect:
         where = where or cls.__name__
         if cls.stage not in ('command', 'velocity', 'measurement'):
             raise ConfigError(f'{where}: effect class {cls.__name__} has invalid stage {cls.stage!r}')
-        self.name: str = name if name is not None else (cls.type_name or cls.__name__)
+        self.name: str = name if name is not None else default_name(cls)
         reserved = self.name == 'base' and cls.type_name != 'base'
         if not isinstance(self.name, str) or not self.name.isidentifier() or reserved:
             raise ConfigError(f'{where}.name: {self.name!r} is not a valid effect name (an identifier, not "base")')
         self.dt: float = 0.1
         self.plugin: str | None = None  # set by the YAML loader for effects named by import path
+        self.plugin_file: Any = None  # resolved Path of a plugin given as 'file.py:Class'
         self.options = self._build_options(options, where)
         self._specs: dict[str, Param] = {p.name: p for p in cls.params}
         self._joint_params = tuple(p for p in cls.params if p.per_joint)
@@ -157,6 +160,7 @@ class Effect:
         self._build_globals(params, where)
         self._build_joints(joints, where)
         self._refresh()
+        self.reset()
 
     # ---------------------------------------------------------------- construction
     def _build_options(self, options: Any, where: str) -> Any:
@@ -328,7 +332,7 @@ class Effect:
             out['plugin'] = self.plugin
         else:
             out['type'] = cls.type_name
-        if self.name != (cls.type_name or cls.__name__):
+        if self.name != default_name(cls):
             out['name'] = self.name
         if dataclasses.fields(cls.Options):
             out['options'] = to_dict(self.options)
@@ -340,6 +344,13 @@ class Effect:
 
     def __repr__(self) -> str:
         return f'{type(self).__name__}(name={self.name!r}, joints={list(self.joints)})'
+
+
+def default_name(cls: type[Effect]) -> str:
+    """Default name of an effect of class ``cls``: its ``type_name``, else the class name in snake case."""
+    if cls.type_name:
+        return cls.type_name
+    return re.sub(r'(?<=[a-z0-9])(?=[A-Z])|(?<=[A-Z])(?=[A-Z][a-z])', '_', cls.__name__).lower()
 
 
 #: Registered effect classes by YAML name.

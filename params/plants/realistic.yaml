@@ -1,0 +1,70 @@
+# The default realistic plant: a 21.5 t excavator's valves, for the virtual excavator and the simulated node.
+# Structure: Eq. 1's linear line (same signs per joint as the paper, written directly in rad/s) followed by
+# the effects a real valve shows (values from shared/notes/anchors.md: EfficientTrack fits, ~430 L/min pump,
+# dead zones 0.15-0.26 of full command, spool slew ~0.5 s neutral-to-full).
+#
+# Resulting top speeds at full command, one joint alone, no payload [rad/s]:
+#   swing +-0.90; boom +0.45 (up, assumed positive as in Eq. 1 with V > 8190) / -0.55 (down, gravity helps);
+#   stick +0.82 / -0.70; bucket +1.20 / -1.00.  Saturation bounds the flow-equivalent speed, then asymmetry
+#   (cylinder area ratio, gravity) scales it per direction.  Speeds start from zero at the dead-zone edge and
+#   saturate at ~75-85 % of full command.  Combined motions slow down when they need more than the pump gives
+#   (boom + stick at full: 659 L/min demanded -> both at 65 %).
+# Not included: joint-angle geometry (its angle conventions belong to the machine model).
+name: realistic
+description: Realistic 21.5 t excavator valves (delay, spool lag, dead zone, saturation, asymmetry, payload,
+  flow sharing, sensor noise) on the Eq. 1 line.
+dt: 0.1
+payload_unit: m3
+base:
+  unit: rad_per_s
+  step_s: 0.1
+  neutral_hold: true
+  joints:                                 # a = speed at full deflection / 8190, b = -8190 a
+    swing: {a: -1.46520e-4, b: 1.2}       # 1.20 rad/s line at full command
+    boom: {a: 8.54701e-5, b: -0.7}        # 0.70
+    stick: {a: -1.28205e-4, b: 1.05}      # 1.05
+    bucket: {a: 1.83150e-4, b: -1.5}      # 1.50
+effects:
+  - type: delay                           # CAN + pilot stage + hose compliance
+    joints:
+      all: {delay_s: 0.2}
+      swing: {delay_s: 0.3}               # swing motor starts later (large inertia)
+  - type: lag                             # spool: 3 tau = 0.45 s ~ the 0.5 s neutral-to-full slew
+    joints:
+      all: {tau_s: 0.15}
+  - type: dead_zone                       # spool overlap, fraction of full command
+    joints:
+      swing: {width: 0.22}
+      boom: {width: 0.15}
+      stick: {width: 0.18}
+      bucket: {width: 0.2}
+  - type: saturation                      # valve flow limit (EfficientTrack: flat above ~65 % opening)
+    options: {shape: hard}
+    joints:
+      swing: {max_speed: 0.9}
+      boom: {max_speed: 0.5}
+      stick: {max_speed: 0.76}
+      bucket: {max_speed: 1.1}
+  - type: asymmetry                       # rod/piston area ratio; gravity helps boom-down
+    joints:
+      boom: {gain_pos: 0.9, gain_neg: 1.1}
+      stick: {gain_pos: 1.08, gain_neg: 0.92}
+      bucket: {gain_pos: 1.09, gain_neg: 0.91}
+  - type: payload                         # per m^3 of soil in the bucket (full bucket ~1.2 m^3)
+    joints:
+      boom: {k_pos: 0.12, k_neg: -0.05}   # lifting 14 % slower with a full bucket, lowering 6 % faster
+      bucket: {k_pos: 0.05, k_neg: 0.05}
+  - type: flow_sharing                    # one ~430 L/min pump for all functions
+    params: {pump_lpm: 430.0}
+    joints:                               # flow needed per rad/s (cylinder area x lever arm)
+      swing: {lpm_per_rad_s: 200.0}
+      boom: {lpm_per_rad_s: 700.0}
+      stick: {lpm_per_rad_s: 420.0}
+      bucket: {lpm_per_rad_s: 180.0}
+  - type: noise                           # measured positions only (encoder for swing, inclinometers)
+    options: {seed: 0}
+    joints:
+      swing: {std: 0.0005}
+      boom: {std: 0.001}
+      stick: {std: 0.001}
+      bucket: {std: 0.001}

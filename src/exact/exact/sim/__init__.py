@@ -1,0 +1,1 @@
+"""ExACT core: the virtual excavator (simulation loop, episodes, data generation, figures)."""
