@@ -155,6 +155,9 @@ class ACT(nn.Module):
         if state.dim() != 2 or state.shape[1] != cfg.state_dim:
             raise ValueError(f'state: expected (B, {cfg.state_dim}), got {tuple(state.shape)}')
         want = (state.shape[0], cfg.num_streams, 3, cfg.image_height, cfg.image_width)
+        if not images.is_floating_point():
+            raise ValueError(f'images: expected normalised floats (exact.policy.normalize.images_to_tensor), '
+                             f'got {images.dtype}')
         if tuple(images.shape) != want:
             raise ValueError(f'images: expected (B, N, 3, H, W) = {want} for streams {list(cfg.image_streams)}, '
                              f'got {tuple(images.shape)}')
@@ -194,8 +197,8 @@ def build_act(config: PolicyConfig, load_backbone_weights: bool = True) -> ACT:
     Random init (seed torch first for reproducibility) except the backbone body when ``config.backbone_weights``
     is set and ``load_backbone_weights`` is True (a checkpoint load passes False: its weights replace all).
     """
-    model = ACT(config, build_backbone(config, load_backbone_weights), build_position_encoding(config), build_transformer(config),
-                build_cvae_encoder(config) if config.use_vae else None)
+    model = ACT(config, build_backbone(config, load_backbone_weights), build_position_encoding(config),
+                build_transformer(config), build_cvae_encoder(config) if config.use_vae else None)
     if config.channels_last:
         model.set_channels_last(True)
     return model.to(config.device)

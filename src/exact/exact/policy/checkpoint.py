@@ -81,6 +81,7 @@ def save_checkpoint(path: str | Path, model: ACT, normalizer: Normalizer, step: 
     """
     path = Path(path)
     config = model.config
+    _check_plain(dict(extra or {}), 'extra')
     if normalizer.state_dim != config.state_dim or normalizer.action_dim != config.action_dim:
         raise ValueError(f'save_checkpoint: normalizer dims ({normalizer.state_dim}, {normalizer.action_dim}) do '
                          f'not match config state_dim {config.state_dim}, action_dim {config.action_dim}')
@@ -178,6 +179,24 @@ def load_checkpoint(path: str | Path, expected: PolicyConfig | Mapping[str, Any]
     return Checkpoint(path=path, model=model, config=config, normalizer=normalizer, step=int(data['step']),
                       revision=str(data.get('revision', 'unknown')), saved_at=str(data.get('saved_at', '')),
                       optimizer_state=data.get('optimizer'), extra=dict(data.get('extra') or {}))
+
+
+def _check_plain(value: Any, where: str) -> None:
+    """Refuse values that ``torch.load(weights_only=True)`` could not read back (numpy arrays, objects)."""
+    if value is None or isinstance(value, (bool, int, float, str, torch.Tensor)):
+        return
+    if isinstance(value, (list, tuple)):
+        for i, item in enumerate(value):
+            _check_plain(item, f'{where}[{i}]')
+        return
+    if isinstance(value, dict):
+        for key, item in value.items():
+            if not isinstance(key, (str, int)):
+                raise ValueError(f'save_checkpoint: {where} has a key of type {type(key).__name__}')
+            _check_plain(item, f'{where}.{key}')
+        return
+    raise ValueError(f'save_checkpoint: {where} is a {type(value).__name__}; use plain numbers, strings, lists, '
+                     'dicts or tensors (e.g. array.tolist())')
 
 
 def _show(value: Any) -> str:

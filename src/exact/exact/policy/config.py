@@ -96,7 +96,8 @@ class PolicyConfig:
             (query every ``chunk_size`` steps and run each chunk open loop).
         device: torch device string of the model ('cpu', 'cuda', 'cuda:1', ...).
         inference_autocast: 'none' (fp32) or 'bfloat16' (torch.autocast at inference; fast on CPUs with AMX).
-        channels_last: Run the backbone in channels-last memory format at inference (faster on CPU).
+        channels_last: Keep the backbone in channels-last memory format (``build_act`` and ``PolicyRunner``;
+            faster convolutions on CPU, same results up to rounding).
     """
 
     # inputs and outputs

@@ -170,5 +170,5 @@ def _stack(arrays: np.ndarray | Sequence[np.ndarray], name: str) -> np.ndarray:
 
 def _like(value: np.ndarray, ref: ArrayT) -> ArrayT:
     if isinstance(ref, torch.Tensor):
-        return torch.as_tensor(value, dtype=ref.dtype, device=ref.device)
+        return torch.tensor(value, dtype=ref.dtype, device=ref.device)  # a copy: the statistics are read-only
     return value.astype(np.result_type(ref.dtype, np.float32), copy=False)
