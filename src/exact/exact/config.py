@@ -74,7 +74,7 @@ def _convert(value: Any, hint: Any, where: str) -> Any:
         if origin is tuple and args:
             if len(args) != len(value):
                 raise ConfigError(f'{where}: expected {len(args)} values, got {len(value)}')
-            return tuple(_convert(v, a, f'{where}[{i}]') for i, (v, a) in enumerate(zip(args, value)))
+            return tuple(_convert(v, a, f'{where}[{i}]') for i, (v, a) in enumerate(zip(value, args)))
         item = args[0] if args else Any
         conv = [_convert(v, item, f'{where}[{i}]') for i, v in enumerate(value)]
         return tuple(conv) if origin is tuple else conv

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import os
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,8 +33,20 @@ import numpy as np
 
 from exact.constants import JOINT_NAMES, VALVE_MAX, VALVE_MIN
 
-#: Default DBC of the excavator (``params/can/exact_excavator.dbc`` of this repository).
-DEFAULT_DBC_PATH: Path = Path(__file__).resolve().parents[4] / 'params' / 'can' / 'exact_excavator.dbc'
+#: DBC of the excavator relative to the repository root.
+DBC_RELATIVE_PATH = Path('params') / 'can' / 'exact_excavator.dbc'
+#: Default DBC: ``params/can/exact_excavator.dbc`` of the checkout this module lives in.
+DEFAULT_DBC_PATH: Path = Path(__file__).resolve().parents[4] / DBC_RELATIVE_PATH
+
+
+def default_dbc_path() -> Path:
+    """The repository's DBC: next to this source tree, else under ``$EXACT_ROOT`` (set by tools/env.sh)."""
+    if DEFAULT_DBC_PATH.is_file():
+        return DEFAULT_DBC_PATH
+    root = os.environ.get('EXACT_ROOT')
+    if root and (Path(root) / DBC_RELATIVE_PATH).is_file():
+        return Path(root) / DBC_RELATIVE_PATH
+    return DEFAULT_DBC_PATH
 
 #: DBC message names the codec needs.
 VALVE_MESSAGE = 'ValveCommand'
@@ -191,7 +204,9 @@ def _check_valves(values: Any, where: str) -> tuple[int, int, int, int]:
         raise EncodeError(f'{where}: expected {len(JOINT_NAMES)} valve values {JOINT_NAMES}, got {len(items)}')
     out = []
     for name, v in zip(JOINT_NAMES, items):
-        if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Integral):
+        if isinstance(v, (bool, np.bool_)):
+            raise EncodeError(f'{where}.{name}: expected an integer count, got {v!r}')
+        if not isinstance(v, numbers.Integral):
             if isinstance(v, numbers.Real) and math.isfinite(float(v)) and float(v).is_integer():
                 v = int(v)
             else:
@@ -223,7 +238,7 @@ class ValveCodec:
     """
 
     def __init__(self, dbc_path: str | Path | None = None, check_counter: bool = True) -> None:
-        self.dbc_path = Path(dbc_path) if dbc_path is not None else DEFAULT_DBC_PATH
+        self.dbc_path = Path(dbc_path) if dbc_path is not None else default_dbc_path()
         try:
             self.db = cantools.database.load_file(str(self.dbc_path), database_format='dbc', strict=True)
         except FileNotFoundError as exc:
@@ -247,8 +262,10 @@ class ValveCodec:
         self.rejected: Counter[str] = Counter()
         #: Counter-value gaps seen (frames lost between two accepted frames), by kind.
         self.counter_skips: Counter[str] = Counter()
-        #: Reason of the last refused frame (``FrameError`` text), ``None`` if none yet.
+        #: Text of the last refused frame's ``FrameError``, ``None`` if none yet.
         self.last_error: str | None = None
+        #: Reason (``REJECT_REASONS``) of the last refused frame, ``None`` if none yet.
+        self.last_reason: str | None = None
         self._last_counter: dict[int, int] = {}
 
     # ------------------------------------------------------------------ encoding
@@ -387,6 +404,7 @@ class ValveCodec:
         except FrameError as exc:
             self.rejected[exc.reason] += 1
             self.last_error = str(exc)
+            self.last_reason = exc.reason
             return None
         last = self._last_counter.get(frame.arbitration_id)
         kind = self._kind[frame.arbitration_id]
