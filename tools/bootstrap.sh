@@ -45,6 +45,16 @@ else
   log "virtual environment up to date"
 fi
 
+# ---- browser for the HTML-report tests (Debian's chromium; playwright drives it, downloads nothing) ----------
+if ! command -v chromium >/dev/null 2>&1 && [ -z "${EXACT_NO_BROWSER:-}" ]; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    log "installing Debian's chromium for the report tests (set EXACT_NO_BROWSER=1 to skip)"
+    apt-get update -qq >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null
+  else
+    log "warning: chromium not found and cannot be installed here (not root or no apt): browser tests will skip"
+  fi
+fi
+
 # ---- 2. fix the wheels' exported CMake files -------------------------------------------------
 "$venv/bin/python" tools/fix_wheel_cmake.py "$venv"
 
