@@ -1,0 +1,54 @@
+"""Success criteria of the tasks, shared by the scripted operators and the policy evaluation.
+
+- reach: the bucket tip ends within ``REACH_TOLERANCE`` (0.3 m) of the traffic cone's top.
+- dig_dump: at least ``DUMP_MIN_VOLUME`` (0.5 m^3) of soil moved into the dump zone per cycle.
+- dig_dump_return: dig_dump's criterion, and the bucket tip ends within 0.3 m of where it started (the
+  dig-start pose above the dig zone).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+REACH_TOLERANCE = 0.3  # [m]
+RETURN_TOLERANCE = 0.3  # [m]
+DUMP_MIN_VOLUME = 0.5  # [m^3] per cycle
+
+
+@dataclass
+class Outcome:
+    """Result of one episode."""
+
+    task: str
+    success: bool
+    steps: int
+    tip_error: float  #: final tip distance to the task's target [m] (cone top, or start tip); NaN for dig_dump
+    dumped: float  #: soil in the dump zone at the end [m^3]
+    volume_error: float  #: relative soil-volume change (conservation check)
+    detail: str = ''
+
+
+def evaluate(task: str, sim, start_tip: np.ndarray, steps: int, cycles: int = 1) -> Outcome:
+    """Judge the episode that just ended on ``sim`` (a VirtualExcavator)."""
+    tip = sim.tip()
+    dumped = sim.dumped_volume()
+    cone = sim.terrain.cone
+    if task == 'reach':
+        target = np.array([cone.x, cone.y, sim.terrain.cone_base_z + cone.height])
+        err = float(np.linalg.norm(tip - target))
+        ok = err <= REACH_TOLERANCE
+        detail = f'tip {err:.2f} m from the cone top (<= {REACH_TOLERANCE})'
+    elif task == 'dig_dump':
+        err = float('nan')
+        ok = dumped >= DUMP_MIN_VOLUME * cycles
+        detail = f'{dumped:.2f} m^3 in the dump zone (>= {DUMP_MIN_VOLUME * cycles})'
+    elif task == 'dig_dump_return':
+        err = float(np.linalg.norm(tip - np.asarray(start_tip)))
+        ok = dumped >= DUMP_MIN_VOLUME * cycles and err <= RETURN_TOLERANCE
+        detail = (f'{dumped:.2f} m^3 in the dump zone (>= {DUMP_MIN_VOLUME * cycles}), tip {err:.2f} m from the '
+                  f'start pose (<= {RETURN_TOLERANCE})')
+    else:
+        raise ValueError(f'unknown task {task!r}')
+    return Outcome(task, bool(ok), steps, err, dumped, sim.volume_error(), detail)
