@@ -12,7 +12,9 @@ import sys
 
 #: subcommand -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
+    'generate': ('exact.sim.generate', 'generate demonstration bags with the virtual excavator'),
     'figures': ('exact.sim.figures', 'contact sheet and bucket-trajectory plot of an episode bag'),
+    'train': ('exact.policy.train', 'train an ACT policy on episode bags (checkpoints, loss curve, metrics; DDP)'),
 }
 
 

@@ -352,6 +352,10 @@ class SensorNoise(Effect):
     )
     Options: ClassVar[type] = NoiseOptions
 
+    def reseed(self, seed: int) -> None:
+        """Restart the noise from ``seed`` instead of the configured one (a new episode, say)."""
+        self._rng = np.random.default_rng(seed)
+
     def reset(self) -> None:
         self._rng = np.random.default_rng(self.options.seed)
 

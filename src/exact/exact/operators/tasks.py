@@ -60,8 +60,11 @@ class ScriptedOperator:
         self.sim = sim
         self.machine = sim.machine
         self.map = valve_map if valve_map is not None else ValveMap.probe(sim.plant)
-        if human is None:  # digging operators work the levers harder than the careful reach operator
-            human = HumanConfig() if task == 'reach' else HumanConfig(pace=(0.40, 0.55))
+        if human is None:  # digging operators work the levers harder than the careful reach operator; joint
+            # targets are slid at a steadier pace
+            human = {'reach': HumanConfig(pace=(0.30, 0.44)),
+                     'dig_dump': HumanConfig(pace=(0.5, 0.65), pause_s=(0.1, 0.4)),
+                     'dig_dump_return': HumanConfig(pace=(0.22, 0.29))}[task]
         self.hand = HumanHand(self.map, human, sim.config.dt)
         self.tracker = JointTracker(self.map, dt=sim.config.dt)
         self.dt = sim.config.dt
@@ -160,21 +163,24 @@ class ScriptedOperator:
         for k in range(1, n_drag + 1):
             f = k / n_drag
             plan.append(self._wp(f'drag {k}/{n_drag}', at(r0 - 0.2 - drag * f, surf - depth),
-                                 dig_pitch - 0.2 - 0.9 * f, az_dig, tol=0.15, through=True))
+                                 dig_pitch - 0.2 - 0.9 * f, az_dig, tol=0.15, through=True, pace=1.3))
         r_end = r0 - 0.2 - drag
         plan += [
             self._wp('curl', at(r_end, surf - depth + 0.3), -3.0, az_dig, tol=0.15, through=True),
-            self._wp('lift', at(r_end, carry_z), -3.0, az_dig, tol=0.2, through=True),
-            self._wp('swing to dump', dump_tip, -3.0, az_dump, tol=0.2),
+            self._wp('lift', at(r_end, carry_z), -3.0, az_dig, tol=0.2, through=True, pace=1.3),
+            self._wp('swing to dump', dump_tip, -3.0, az_dump, tol=0.2, pace=1.3),
         ]
         # dump: keep the arm, open the bucket (pitch towards horizontal-outward: the mouth points down)
         q_dump = plan[-1].q.copy()
         q_dump[3] = self.machine.joint_min[3] + rng.uniform(0.05, 0.2)
-        plan.append(self._wp_q('dump', q_dump, tol=0.3, until='poured', hold_s=rng.uniform(0.3, 0.8), pace=3.0))
+        loose = np.array([0.05, 0.05, 0.05, 0.12])  # a flick of the bucket, not a precise pose
+        plan.append(self._wp_q('dump', q_dump, tol=0.4, until='poured', hold_s=rng.uniform(0.2, 0.5), pace=3.0,
+                               joint_tol=loose))
         if self.task == 'dig_dump':
             q_close = q_dump.copy()
             q_close[3] = rng.uniform(0.6, 1.2)
-            plan.append(self._wp_q('close bucket', q_close, tol=0.3, hold_s=rng.uniform(0.3, 0.8), pace=3.0))
+            plan.append(self._wp_q('close bucket', q_close, tol=0.4, hold_s=rng.uniform(0.2, 0.5), pace=3.0,
+                                   joint_tol=loose))
         else:
             q_ret = q0.copy()
             plan += [

@@ -43,7 +43,7 @@ def run_episode(task: str, sim: VirtualExcavator, operator: ScriptedOperator, rn
     Each step k at time t = t0 + k * dt: read the sensors, let the operator decide, record what was measured and
     commanded with header stamp t, then apply the command for one period.
     """
-    sim.reset(operator.start_pose(rng), t0=0.0)
+    sim.reset(operator.start_pose(rng), t0=0.0, seed=int(rng.integers(2**31)))
     operator.reset(rng)
     start_tip = operator.start_tip.copy()
     dt = sim.config.dt

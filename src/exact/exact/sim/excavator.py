@@ -113,8 +113,12 @@ class VirtualExcavator:
 
     # ------------------------------------------------------------------ state
     def reset(self, q0: np.ndarray | None = None, payload: float = 0.0, t0: float = 0.0,
-              reset_terrain: bool = True) -> None:
-        """Start an episode at joints ``q0`` [rad] (clipped to the limits), time ``t0`` [s]."""
+              reset_terrain: bool = True, seed: int | None = None) -> None:
+        """Start an episode at joints ``q0`` [rad] (clipped to the limits), time ``t0`` [s].
+
+        ``seed``: restart the sensor noise (joint encoders, LiDAR range) from it, so episodes differ; None keeps
+        the configured seeds.
+        """
         if reset_terrain:
             self.site.reset()
         q0 = np.asarray(self.machine.rest_pose if q0 is None else q0, dtype=np.float64)
@@ -122,6 +126,13 @@ class VirtualExcavator:
         self.qdot = np.zeros(4)
         self.t = float(t0)
         self.plant.reset()
+        if seed is not None:
+            for e in self.plant.effects:
+                if hasattr(e, 'reseed'):
+                    e.reseed(seed)
+            if self._sensors is not None:
+                self._sensors.lidar.reset(seed)
+            self._noise_seed = seed
         self.soil.reset(payload)
         self.last_valve = np.full(4, float(NEUTRAL))
         self.initial_volume = self.soil.total_volume()
@@ -163,6 +174,8 @@ class VirtualExcavator:
         """The rendering sensors (camera, LiDAR, elevation maps) at the configured resolution, built on first use."""
         if self._sensors is None:
             self._sensors = Sensors(self.machine, self.site, sensors_config(self.config))
+            if getattr(self, '_noise_seed', None) is not None:
+                self._sensors.lidar.reset(self._noise_seed)
         return self._sensors
 
     def observe(self, camera: bool = True, lidar: bool = True) -> Observation:

@@ -53,8 +53,21 @@ def contact_sheet(bag: str | Path, out: str | Path, n_frames: int = 8, title: st
     return out
 
 
+def _draw_site(ax, worksite: str | Path | None) -> None:
+    """Dig zone, dump zone and traffic cone in a top view."""
+    from exact.world.worksite import load_worksite_config
+
+    ter = load_worksite_config(worksite).terrain
+    for zone, color, label in ((ter.dig_zone, 'saddlebrown', 'dig zone'), (ter.dump_zone, 'green', 'dump zone')):
+        c = np.vstack([zone.corners(), zone.corners()[:1]])
+        ax.fill(c[:, 0], c[:, 1], color=color, alpha=0.15)
+        ax.plot(c[:, 0], c[:, 1], color=color, lw=1)
+        ax.text(zone.center_x, zone.center_y, label, ha='center', va='center', fontsize=8, color=color)
+    ax.plot(ter.cone.x, ter.cone.y, marker='^', color='orangered', ms=10, ls='', label='cone')
+
+
 def trajectory_plot(bags: list[str | Path], out: str | Path, machine: str | Path | None = None,
-                    world: object | None = None, title: str | None = None) -> Path:
+                    worksite: str | Path | None = None, title: str | None = None) -> Path:
     """Write a PNG of the bucket-tip trajectory of one or more episodes: top view (x, y) and side view (r, z)."""
     import matplotlib
 
@@ -67,8 +80,7 @@ def trajectory_plot(bags: list[str | Path], out: str | Path, machine: str | Path
 
     params = load_excavator(machine)
     fig, (top, side) = plt.subplots(1, 2, figsize=(12, 5))
-    if world is not None and hasattr(world, 'draw_top_view'):
-        world.draw_top_view(top)
+    _draw_site(top, worksite)
     for i, bag in enumerate(bags):
         ep = bagio.load_episode(bag, topics=[bagio.schema.JOINT_STATES])
         tip = kinematics.bucket_tip(params, ep.joints)

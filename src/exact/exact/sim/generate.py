@@ -1,0 +1,159 @@
+"""Generate demonstration bags with the virtual excavator: ``exact generate --task TASK --episodes N --out DIR``.
+
+Each episode is one bag in the schema (``exact.data.schema``) driven by the task's scripted operator on the
+realistic plant (or ``--plant FILE``). Defaults reproduce the paper's Table I (episodes per task; mean episode
+lengths within 10 %). A statistics table against Table I is printed at the end and ``DIR/generate.json``
+records the configuration, the per-episode seeds and outcomes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from exact.operators.tasks import PAPER_TABLE1, TASKS
+
+
+@dataclass
+class EpisodeSummary:
+    index: int
+    bag: str | None
+    seed: int
+    steps: int
+    success: bool
+    detail: str
+    dumped: float
+    volume_error: float
+    wall_s: float
+
+
+def parse_resolution(text: str) -> tuple[int, int]:
+    """'480x640' -> (480, 640)."""
+    try:
+        h, w = (int(v) for v in text.lower().split('x'))
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f'resolution must look like 480x640, got {text!r}') from exc
+    if h < 8 or w < 8:
+        raise argparse.ArgumentTypeError(f'resolution must be at least 8x8, got {text!r}')
+    return h, w
+
+
+_WORKER: dict = {}
+
+
+def _episode(args: tuple) -> EpisodeSummary:
+    """Run one episode (in a worker process: the simulator is built once per process)."""
+    task, index, seed, out, plant, resolution, render, lidar_every = args
+    from exact.operators.tasks import ScriptedOperator
+    from exact.sim.episode import run_episode
+    from exact.sim.excavator import SimConfig, VirtualExcavator
+
+    key = (task, plant, resolution)
+    if _WORKER.get('key') != key:
+        sim = VirtualExcavator(SimConfig(plant=plant, resolution=resolution))
+        _WORKER.update(key=key, sim=sim, op=ScriptedOperator(task, sim))
+    sim, op = _WORKER['sim'], _WORKER['op']
+    bag = None if out is None else str(Path(out) / f'episode_{index:03d}')
+    t0 = time.perf_counter()
+    log = run_episode(task, sim, op, np.random.default_rng(seed), bag=bag, render=render, lidar_every=lidar_every)
+    o = log.outcome
+    return EpisodeSummary(index, bag, seed, o.steps, o.success, o.detail, o.dumped, o.volume_error,
+                          time.perf_counter() - t0)
+
+
+def generate(task: str, episodes: int | None = None, out: str | Path | None = None, plant: str = 'realistic',
+             seed: int = 0, resolution: tuple[int, int] = (480, 640), workers: int = 1, render: bool = True,
+             lidar_every: int = 10, progress: bool = True, overwrite: bool = False) -> list[EpisodeSummary]:
+    """Generate ``episodes`` episodes of ``task`` (default: Table I's count) into ``out`` (None: no bags)."""
+    from tqdm import tqdm
+
+    if task not in TASKS:
+        raise ValueError(f'unknown task {task!r}; known: {list(TASKS)}')
+    n = PAPER_TABLE1[task][0] if episodes is None else int(episodes)
+    if n < 1:
+        raise ValueError(f'episodes must be >= 1, got {n}')
+    if out is not None:
+        out = Path(out)
+        existing = sorted(out.glob('episode_*')) if out.exists() else []
+        if existing and not overwrite:
+            raise FileExistsError(f'{out} already holds {len(existing)} episode bags (use --overwrite)')
+        for p in existing:
+            import shutil
+
+            shutil.rmtree(p)
+        out.mkdir(parents=True, exist_ok=True)
+    seeds = [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(n)]
+    jobs = [(task, i, seeds[i], None if out is None else str(out), plant, tuple(resolution), render, lidar_every)
+            for i in range(n)]
+    results: list[EpisodeSummary] = []
+    bar = tqdm(total=n, desc=f'generate {task}', unit='episode', disable=not progress)
+    try:
+        if workers > 1:
+            import multiprocessing as mp
+            from concurrent.futures import ProcessPoolExecutor
+
+            with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context('spawn')) as pool:
+                for r in pool.map(_episode, jobs):
+                    results.append(r)
+                    bar.update(1)
+                    bar.set_postfix(steps=r.steps, ok=sum(x.success for x in results))
+        else:
+            for job in jobs:
+                r = _episode(job)
+                results.append(r)
+                bar.update(1)
+                bar.set_postfix(steps=r.steps, ok=sum(x.success for x in results))
+    finally:
+        bar.close()
+    results.sort(key=lambda r: r.index)
+    return results
+
+
+def stats_table(task: str, results: list[EpisodeSummary]) -> str:
+    """Data statistics against the paper's Table I, as a text table."""
+    n_paper, len_paper = PAPER_TABLE1[task]
+    lengths = np.array([r.steps for r in results])
+    mean = float(lengths.mean())
+    rows = [
+        f'{"task":<18}{"episodes":>9}{"paper":>7}{"mean length":>13}{"paper":>8}{"diff":>8}'
+        f'{"min":>6}{"max":>6}{"success":>9}',
+        f'{task:<18}{len(results):>9}{n_paper:>7}{mean:>13.1f}{len_paper:>8.1f}'
+        f'{100 * (mean - len_paper) / len_paper:>+7.1f}%{lengths.min():>6}{lengths.max():>6}'
+        f'{sum(r.success for r in results):>5}/{len(results)}',
+    ]
+    return '\n'.join(rows)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument('--task', required=True, choices=TASKS)
+    p.add_argument('--episodes', type=int, default=None, help="episodes (default: the paper's Table I count)")
+    p.add_argument('--out', required=True, help='output directory (one bag per episode)')
+    p.add_argument('--plant', default='realistic', help="valve model: plant name or YAML (default realistic)")
+    p.add_argument('--seed', type=int, default=0)
+    p.add_argument('--resolution', type=parse_resolution, default=(480, 640), help='camera/elevation HxW')
+    p.add_argument('--workers', type=int, default=min(2, os.cpu_count() or 1), help='processes (default 2)')
+    p.add_argument('--lidar-every', type=int, default=10, help='record the point cloud every N steps (0: never)')
+    p.add_argument('--no-render', action='store_true', help='joints and valves only (model-fitting bags)')
+    p.add_argument('--overwrite', action='store_true', help='replace episode bags already in --out')
+
+
+def run(args: argparse.Namespace) -> int:
+    t0 = time.perf_counter()
+    results = generate(args.task, args.episodes, args.out, args.plant, args.seed, args.resolution, args.workers,
+                       not args.no_render, args.lidar_every, overwrite=args.overwrite)
+    wall = time.perf_counter() - t0
+    print(stats_table(args.task, results))
+    failed = [r for r in results if not r.success]
+    for r in failed:
+        print(f'  episode {r.index} (seed {r.seed}) did not succeed: {r.detail}')
+    print(f'{len(results)} bags in {args.out}, {sum(r.steps for r in results)} steps, {wall:.1f} s')
+    meta = {'task': args.task, 'plant': args.plant, 'seed': args.seed, 'resolution': list(args.resolution),
+            'render': not args.no_render, 'wall_s': wall, 'episodes': [asdict(r) for r in results]}
+    (Path(args.out) / 'generate.json').write_text(json.dumps(meta, indent=1))
+    return 0
