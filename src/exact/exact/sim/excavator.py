@@ -41,6 +41,8 @@ class SimConfig:
         dt: control period [s] (the plant's dt must match).
         resolution: (height, width) of the camera and elevation images [px]; overrides the sensors file.
         seed: seed of the LiDAR range noise.
+        lidar_beams: (channels, azimuth samples) overriding the sensors file (None: keep it); fewer beams make
+            coarser elevation maps but faster simulation (tests, quick data).
     """
 
     plant: str = 'realistic'
@@ -50,6 +52,7 @@ class SimConfig:
     dt: float = CONTROL_PERIOD_S
     resolution: tuple[int, ...] = (480, 640)
     seed: int = 0
+    lidar_beams: tuple[int, ...] | None = None
 
     def __post_init__(self) -> None:
         if not self.dt > 0:
@@ -67,7 +70,8 @@ def sensors_config(config: SimConfig) -> SensorsConfig:
     h, w = config.resolution
     return dataclasses.replace(
         sc, camera=dataclasses.replace(sc.camera, height=h, width=w),
-        lidar=dataclasses.replace(sc.lidar, seed=config.seed),
+        lidar=dataclasses.replace(sc.lidar, seed=config.seed, **({} if config.lidar_beams is None else dict(
+            channels=int(config.lidar_beams[0]), azimuth_samples=int(config.lidar_beams[1])))),
         elevation=dataclasses.replace(sc.elevation, image_height=h, image_width=w))
 
 

@@ -49,14 +49,14 @@ _WORKER: dict = {}
 
 def _episode(args: tuple) -> EpisodeSummary:
     """Run one episode (in a worker process: the simulator is built once per process)."""
-    task, index, seed, out, plant, resolution, render, lidar_every = args
+    task, index, seed, out, plant, resolution, render, lidar_every, lidar_beams = args
     from exact.operators.tasks import ScriptedOperator
     from exact.sim.episode import run_episode
     from exact.sim.excavator import SimConfig, VirtualExcavator
 
-    key = (task, plant, resolution)
+    key = (task, plant, resolution, lidar_beams)
     if _WORKER.get('key') != key:
-        sim = VirtualExcavator(SimConfig(plant=plant, resolution=resolution))
+        sim = VirtualExcavator(SimConfig(plant=plant, resolution=resolution, lidar_beams=lidar_beams))
         _WORKER.update(key=key, sim=sim, op=ScriptedOperator(task, sim))
     sim, op = _WORKER['sim'], _WORKER['op']
     bag = None if out is None else str(Path(out) / f'episode_{index:03d}')
@@ -69,7 +69,8 @@ def _episode(args: tuple) -> EpisodeSummary:
 
 def generate(task: str, episodes: int | None = None, out: str | Path | None = None, plant: str = 'realistic',
              seed: int = 0, resolution: tuple[int, int] = (480, 640), workers: int = 1, render: bool = True,
-             lidar_every: int = 10, progress: bool = True, overwrite: bool = False) -> list[EpisodeSummary]:
+             lidar_every: int = 10, progress: bool = True, overwrite: bool = False,
+             lidar_beams: tuple[int, int] | None = None) -> list[EpisodeSummary]:
     """Generate ``episodes`` episodes of ``task`` (default: Table I's count) into ``out`` (None: no bags)."""
     from tqdm import tqdm
 
@@ -89,8 +90,8 @@ def generate(task: str, episodes: int | None = None, out: str | Path | None = No
             shutil.rmtree(p)
         out.mkdir(parents=True, exist_ok=True)
     seeds = [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(n)]
-    jobs = [(task, i, seeds[i], None if out is None else str(out), plant, tuple(resolution), render, lidar_every)
-            for i in range(n)]
+    jobs = [(task, i, seeds[i], None if out is None else str(out), plant, tuple(resolution), render, lidar_every,
+             None if lidar_beams is None else tuple(lidar_beams)) for i in range(n)]
     results: list[EpisodeSummary] = []
     bar = tqdm(total=n, desc=f'generate {task}', unit='episode', disable=not progress)
     try:
@@ -139,6 +140,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--resolution', type=parse_resolution, default=(480, 640), help='camera/elevation HxW')
     p.add_argument('--workers', type=int, default=min(2, os.cpu_count() or 1), help='processes (default 2)')
     p.add_argument('--lidar-every', type=int, default=10, help='record the point cloud every N steps (0: never)')
+    p.add_argument('--lidar-beams', type=parse_resolution, default=None, metavar='CHANNELSxCOLUMNS',
+                   help='LiDAR beams x azimuth samples (default: the sensors file, 128x1024)')
     p.add_argument('--no-render', action='store_true', help='joints and valves only (model-fitting bags)')
     p.add_argument('--overwrite', action='store_true', help='replace episode bags already in --out')
 
@@ -146,7 +149,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     results = generate(args.task, args.episodes, args.out, args.plant, args.seed, args.resolution, args.workers,
-                       not args.no_render, args.lidar_every, overwrite=args.overwrite)
+                       not args.no_render, args.lidar_every, overwrite=args.overwrite, lidar_beams=args.lidar_beams)
     wall = time.perf_counter() - t0
     print(stats_table(args.task, results))
     failed = [r for r in results if not r.success]
