@@ -7,11 +7,11 @@ rosbag2_bagfile_information:
   files:
   - duration:
       nanoseconds: 37700000000
-    message_count: 2306
+    message_count: 2287
     path: episode_000.mcap
     starting_time:
       nanoseconds_since_epoch: 1700000000000000000
-  message_count: 2306
+  message_count: 2287
   relative_file_paths:
   - episode_000.mcap
   ros_distro: rosbags
@@ -51,7 +51,7 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/CompressedImage
       type_description_hash: 
         RIHS01_15640771531571185e2efc8a100baf923961a4d15d5569652e6cb6691e8e371a
-  - message_count: 38
+  - message_count: 19
     topic_metadata:
       name: /lidar/points
       offered_qos_profiles: []
