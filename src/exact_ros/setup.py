@@ -23,6 +23,7 @@ setup(
         'console_scripts': [
             'valve_talker = exact_ros.nodes.valve_talker:main',
             'valve_listener = exact_ros.nodes.valve_listener:main',
+            'can_bridge = exact_ros.nodes.can_bridge:main',
         ],
     },
 )

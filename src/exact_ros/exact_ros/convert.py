@@ -7,7 +7,7 @@ from builtin_interfaces.msg import Time
 from sensor_msgs.msg import JointState
 
 from exact.constants import JOINT_NAMES
-from exact_msgs.msg import ValveCommand
+from exact_msgs.msg import BridgeStatus, ValveCommand
 
 
 def to_time(t: float) -> Time:
@@ -59,3 +59,17 @@ def joint_positions(msg: JointState) -> np.ndarray:
     if missing:
         raise ValueError(f'JointState names {names} lack {missing}')
     return np.array([msg.position[names.index(n)] for n in JOINT_NAMES], dtype=np.float64)
+
+
+def bridge_status_msg(data, t: float) -> BridgeStatus:
+    """BridgeStatus from an ``exact.bridge.BridgeStatusData`` (same field names), stamped ``t`` [s]."""
+    msg = BridgeStatus()
+    msg.header.stamp = to_time(t)
+    msg.state = int(data.state)
+    msg.detail = str(data.detail)
+    msg.last_command_age = float(data.last_command_age)
+    msg.last_sent = [int(v) for v in data.last_sent]
+    for name in ('frames_sent', 'commands_received', 'commands_clamped', 'commands_rejected', 'watchdog_trips',
+                 'rc_frames_decoded'):
+        setattr(msg, name, int(getattr(data, name)))
+    return msg

@@ -1,0 +1,399 @@
+"""can_bridge lifecycle node on real DDS (localhost) and a python-can virtual bus read by a test peer.
+
+The node runs in this process (the virtual bus reaches only the same process) with a private context, its own
+namespace and topics, driven by ``trigger_*()``; the peer bus sees every frame the node sends and injects RC
+frames. One test starts the installed console script and ends it with SIGTERM.
+"""
+
+from __future__ import annotations
+
+import signal
+import time
+import uuid
+
+import can
+import numpy as np
+import pytest
+import yaml
+from rclpy.lifecycle import TransitionCallbackReturn
+from rclpy.parameter import Parameter
+from std_srvs.srv import Trigger
+
+from exact.bridge import (
+    STATE_ARMED,
+    STATE_DISARMED,
+    STATE_ESTOP,
+    STATE_WATCHDOG_NEUTRAL,
+    Heartbeat,
+    SafetyConfig,
+    ValveCodec,
+    ValveFrame,
+    read_log,
+    validate_log,
+)
+from exact.constants import NEUTRAL
+from exact_msgs.msg import BridgeStatus, ValveCommand
+from exact_ros.convert import valve_msg
+from exact_ros.nodes.can_bridge import PARAMETERS, CanBridge, check_parameters
+from rosutil import ROOT, RosContext, start_node
+
+SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
+N4 = (NEUTRAL,) * 4
+SERVICES = ('arm', 'disarm', 'estop', 'reset_estop', 'clear_fault')
+TIMEOUT = 10.0  # [s] for any one wait (normally a fraction of a second)
+
+
+class Rig:
+    """A CanBridge node, a peer on its virtual bus and a test node with publisher, subscriptions and clients."""
+
+    def __init__(self, cli_args: list[str] | None = None, **params) -> None:
+        tag = uuid.uuid4().hex[:12]
+        self.ns = f'/cbt{tag}'
+        self.channel = f'can-bridge-{tag}-vbus'  # no trailing digits: BLF parses them as a channel number
+        self.cmd_topic, self.rc_topic = f'{self.ns}/valve_cmd', f'{self.ns}/rc/valve_cmd'
+        params = {'can_channel': self.channel, 'command_topic': self.cmd_topic, 'rc_topic': self.rc_topic, **params}
+        self.ros = RosContext()
+        self.peer = can.Bus(interface='virtual', channel=self.channel)  # before configure: sees the first frame
+        self.node = CanBridge(context=self.ros.context, namespace=self.ns, cli_args=cli_args,
+                              parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
+        self.ros.executor.add_node(self.node)
+        self.ros.nodes.append(self.node)
+        self.codec = ValveCodec()
+        self.frames: list[ValveFrame] = []  # ValveCommand frames seen by the peer
+        self.heartbeats: list[Heartbeat] = []
+        self.test = self.ros.node('can_bridge_test', namespace=self.ns)
+        self.pub = self.test.create_publisher(ValveCommand, self.cmd_topic, 10)
+        self.status: list[BridgeStatus] = []
+        self.rc: list[ValveCommand] = []
+        self.test.create_subscription(BridgeStatus, f'{self.ns}/can_bridge/status', self.status.append, 10)
+        self.test.create_subscription(ValveCommand, self.rc_topic, self.rc.append, 10)
+        self.clients = {s: self.test.create_client(Trigger, f'{self.ns}/can_bridge/{s}') for s in SERVICES}
+        self.target: tuple[int, ...] | None = None  # published every 20 ms while set
+        self.sent: list[float] = []  # stamps of published commands [s]
+        self.test.create_timer(0.02, self._publish_target)
+
+    def _publish_target(self) -> None:
+        if self.target is not None:
+            self.publish(self.target)
+
+    def publish(self, values, stamp: float | None = None) -> None:
+        stamp = self.test.get_clock().now().nanoseconds * 1e-9 if stamp is None else stamp
+        msg = valve_msg([0] * 4, stamp)
+        msg.swing, msg.boom, msg.stick, msg.bucket = values
+        self.pub.publish(msg)
+        self.sent.append(stamp)
+
+    def drain(self) -> None:
+        while (msg := self.peer.recv(timeout=0.0)) is not None:
+            frame = self.codec.decode(msg)
+            assert frame is not None, f'undecodable frame from the node: {self.codec.last_error}'
+            (self.heartbeats if isinstance(frame, Heartbeat) else self.frames).append(frame)
+
+    def spin_until(self, predicate, what: str, timeout: float = TIMEOUT) -> float:
+        return self.ros.spin_until(lambda: (self.drain(), predicate())[1], timeout, what)
+
+    def last(self) -> tuple[int, ...] | None:
+        return self.frames[-1].values if self.frames else None
+
+    def new_status(self, predicate=lambda s: True, what: str = 'a status') -> BridgeStatus:
+        """The first status published after now that satisfies ``predicate``."""
+        n = len(self.status)
+        self.spin_until(lambda: any(predicate(s) for s in self.status[n:]), what)
+        return next(s for s in self.status[n:] if predicate(s))
+
+    def call(self, name: str) -> Trigger.Response:
+        future = self.clients[name].call_async(Trigger.Request())
+        self.spin_until(future.done, f'~/{name}')
+        return future.result()
+
+    def configure(self) -> None:
+        assert self.node.trigger_configure() == SUCCESS
+        self.spin_until(lambda: self.pub.get_subscription_count() > 0 and self.status
+                        and self.node._rc_pub.get_subscription_count() > 0
+                        and all(c.service_is_ready() for c in self.clients.values()), 'topics and services to match')
+
+    def start(self, arm: bool = True) -> None:
+        self.configure()
+        assert self.node.trigger_activate() == SUCCESS
+        if arm:
+            assert self.call('arm').success
+
+    def drive_to(self, target: tuple[int, ...], expect: tuple[int, ...] | None = None) -> int:
+        """Publish ``target`` until a frame carries ``expect`` (default: exactly the target).
+
+        Returns the index of the first frame after the change.
+        """
+        expect = target if expect is None else expect
+        self.drain()
+        i0 = len(self.frames)
+        self.target = target
+        self.spin_until(lambda: self.last() == expect, f'a frame {expect}')
+        return i0
+
+    def close(self) -> None:
+        self.ros.close()
+        self.peer.shutdown()
+
+
+@pytest.fixture()
+def make_rig():
+    rigs: list[Rig] = []
+
+    def make(**kwargs) -> Rig:
+        rigs.append(Rig(**kwargs))
+        return rigs[-1]
+
+    yield make
+    for r in rigs:
+        r.close()
+
+
+def _values(frames) -> np.ndarray:
+    return np.array([f.values for f in frames], dtype=np.int64).reshape(-1, 4)
+
+
+def _valve_frames(path) -> list[ValveFrame]:
+    codec = ValveCodec(check_counter=False)
+    frames = [codec.decode(m) for m in read_log(path)]
+    return [f for f in frames if isinstance(f, ValveFrame) and f.kind == 'valve']
+
+
+def test_neutral_at_configure_stream_on_activate_and_commands_refused_until_armed(make_rig):
+    r = make_rig()
+    r.configure()
+    r.new_status(what='status 1')
+    st = r.new_status(what='status 2')  # >= 0.1 s inactive: nothing more than the configure frame
+    assert [f.values for f in r.frames] == [N4]
+    assert st.state == STATE_DISARMED and st.detail.startswith('inactive') and st.frames_sent == 1
+    assert not r.call('arm').success  # arming needs the active state
+    assert r.node.trigger_activate() == SUCCESS
+    r.target = (NEUTRAL + 2000, NEUTRAL, NEUTRAL, NEUTRAL)  # while disarmed
+    st = r.new_status(lambda s: s.commands_rejected >= 5, 'five refused commands')
+    assert st.commands_rejected == st.commands_received and st.state == STATE_DISARMED
+    assert r.node.bridge.status(0.0).rejected_by_reason == {'not_armed': st.commands_rejected}
+    r.spin_until(lambda: len(r.frames) >= 30, '30 frames')
+    assert np.all(_values(r.frames) == NEUTRAL)
+    counters = np.array([f.counter for f in r.frames])
+    assert np.all(np.diff(counters) % 16 == 1)  # one rolling counter over every frame
+    period = np.median(np.diff([f.timestamp for f in r.frames[1:]]))
+    assert 0.005 < period < 0.02, period  # 100 Hz
+    assert r.heartbeats and all(h.state == STATE_DISARMED for h in r.heartbeats)
+
+
+def test_armed_command_ramps_to_exact_values_clamps_and_returns_at_once(make_rig):
+    r = make_rig()
+    r.start()
+    target = (NEUTRAL + 3000, NEUTRAL - 1500, NEUTRAL, NEUTRAL + 500)
+    i0 = r.drive_to(target)
+    dev = np.abs(_values(r.frames[i0:]) - NEUTRAL)
+    assert np.diff(dev, axis=0).max() <= 200  # 20000 counts/s * 10 ms per frame
+    assert np.all(dev <= np.abs(np.array(target) - NEUTRAL))
+    assert len(dev) >= 15  # 3000 counts take 15 frames
+    i1 = r.drive_to((16380, 0, NEUTRAL, NEUTRAL), expect=(14190, 2190, NEUTRAL, NEUTRAL))  # envelope 8190 +- 6000
+    r.spin_until(lambda: len(r.frames) > i1 + 60, 'frames at the clamped target')
+    after = _values(r.frames[i1:])
+    assert np.all(after[-20:] == (14190, 2190, NEUTRAL, NEUTRAL))
+    assert np.all((after >= 2190) & (after <= 14190))
+    assert set(after[:, 3]) <= {NEUTRAL + 500, NEUTRAL}  # toward neutral: one step, no ramp
+    st = r.new_status()
+    assert st.state == STATE_ARMED and st.commands_clamped >= 2 and st.commands_rejected == 0
+    assert tuple(st.last_sent) == (14190, 2190, NEUTRAL, NEUTRAL)
+
+
+def test_silence_gives_neutral_frames_within_200_ms(make_rig):
+    r = make_rig(watchdog_timeout_s=0.15)
+    r.start()
+    r.drive_to((NEUTRAL + 600, NEUTRAL, NEUTRAL - 600, NEUTRAL))
+    trips = r.new_status().watchdog_trips
+    r.target = None  # silence from here
+    t_last = r.sent[-1]
+    r.spin_until(lambda: r.last() == N4, 'neutral frames')
+    first = next(f for f in r.frames if f.timestamp > t_last and f.values == N4)
+    last_moving = max(f.timestamp for f in r.frames if f.values != N4)
+    delay = first.timestamp - t_last
+    print(f'watchdog 0.15 s: first neutral frame {1e3 * delay:.1f} ms after the last command, '
+          f'{1e3 * (first.timestamp - last_moving):.1f} ms after the last moving frame')
+    assert 0.15 <= delay <= 0.2, delay
+    assert last_moving > t_last + 0.13  # the command was held (re-sent every cycle) until the watchdog
+    st = r.new_status()
+    assert st.state == STATE_WATCHDOG_NEUTRAL and st.watchdog_trips == trips + 1
+    assert st.last_command_age > 0.15 and 'watchdog' in st.detail
+
+
+def test_estop_is_latched_through_commands_and_arming_until_reset(make_rig):
+    r = make_rig()
+    r.start()
+    r.drive_to((NEUTRAL + 400, NEUTRAL + 400, NEUTRAL, NEUTRAL))
+    r.drain()
+    i0 = len(r.frames)
+    assert r.call('estop').success
+    r.drain()
+    i_resp = len(r.frames)  # the e-stop's own neutral frame was sent before the response
+    assert not r.call('arm').success
+    r.spin_until(lambda: len(r.frames) > i0 + 40, '40 frames after the e-stop')  # commands keep coming
+    vals = _values(r.frames[i0:])
+    k = i0 + int(np.argmax(np.all(vals == NEUTRAL, axis=1)))
+    assert k < i_resp and np.all(_values(r.frames[k:]) == NEUTRAL)  # neutral at once, and it stays
+    st = r.new_status()
+    assert st.state == STATE_ESTOP and r.node.bridge.status(0.0).rejected_by_reason['estop'] >= 5
+    reset = r.call('reset_estop')
+    assert reset.success and 'disarmed' in reset.message
+    assert r.new_status().state == STATE_DISARMED
+    assert r.last() == N4
+    assert r.call('arm').success
+    r.spin_until(lambda: r.last() not in (None, N4), 'moving frames after re-arming')
+
+
+def test_deactivate_sends_neutral_and_stops_the_stream(make_rig):
+    r = make_rig()
+    r.start()
+    r.drive_to((NEUTRAL, NEUTRAL + 800, NEUTRAL, NEUTRAL))
+    assert r.node.trigger_deactivate() == SUCCESS
+    r.drain()
+    n, hb = len(r.frames), len(r.heartbeats)
+    assert r.frames[-1].values == N4
+    r.new_status()
+    st = r.new_status()  # >= 0.1 s later: no frames at all while inactive
+    r.drain()
+    assert len(r.frames) == n and len(r.heartbeats) == hb
+    assert st.state == STATE_DISARMED and st.detail.startswith('inactive') and tuple(st.last_sent) == N4
+    assert not r.call('arm').success
+    assert r.node.trigger_activate() == SUCCESS  # re-activation starts disarmed
+    r.spin_until(lambda: len(r.frames) > n + 10, 'frames after re-activation')
+    assert np.all(_values(r.frames[n:]) == NEUTRAL)
+    assert r.node.trigger_deactivate() == SUCCESS and r.node.trigger_cleanup() == SUCCESS
+    r.drain()
+    assert r.frames[-1].values == N4 and r.node.bus is None
+
+
+def test_rc_frames_from_the_bus_are_republished(make_rig):
+    r = make_rig()
+    r.configure()  # inactive: RC frames are republished all the same
+    values = [(NEUTRAL + 100 * k, NEUTRAL - 50 * k, 16380, 0) for k in range(5)]
+    t0 = time.time()
+    for k, v in enumerate(values):
+        r.peer.send(r.codec.encode_rc(v, k))
+    bad = r.codec.encode_rc((1, 2, 3, 4), 5)
+    bad.data[0] ^= 0x01  # CRC no longer matches
+    r.peer.send(bad)
+    r.peer.send(can.Message(arbitration_id=0x123, data=b'\x00' * 8, is_extended_id=True))  # foreign traffic
+    t1 = time.time()
+    r.spin_until(lambda: len(r.rc) >= 5, 'five RC messages')
+    st = r.new_status(lambda s: s.rc_frames_decoded >= 5, 'rc_frames_decoded')
+    assert [(m.swing, m.boom, m.stick, m.bucket) for m in r.rc] == values
+    stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in r.rc]
+    assert all(t0 - 1e-3 <= s <= t1 + 1e-3 for s in stamps)  # the frames' receive time
+    assert len(r.rc) == 5 and st.rc_frames_decoded == 5  # the corrupted frame is not republished
+    assert dict(r.node.bridge.codec.rejected) == {'checksum': 1, 'unknown_id': 1}
+    assert [f.values for f in r.frames] == [N4]  # RC frames never drive the valves
+
+
+@pytest.mark.parametrize('suffix', ['log', 'blf'])
+def test_bus_log_passes_offline_validation(make_rig, tmp_path, suffix):
+    path = tmp_path / f'bus.{suffix}'
+    r = make_rig(log_file=str(path), watchdog_timeout_s=0.1)
+    r.start()
+    r.drive_to((NEUTRAL + 1000, NEUTRAL - 1000, NEUTRAL + 300, NEUTRAL))
+    for k in range(3):
+        r.peer.send(r.codec.encode_rc((NEUTRAL,) * 4, k))
+    r.target = None
+    r.spin_until(lambda: r.last() == N4 and r.node.bridge.rc_frames_decoded == 3, 'watchdog neutral')
+    assert r.call('estop').success
+    assert r.node.trigger_deactivate() == SUCCESS and r.node.trigger_cleanup() == SUCCESS  # closes the log
+    r.drain()
+    report = validate_log(path, SafetyConfig(watchdog_timeout_s=0.1))
+    assert report.ok, report.violations[:5]
+    assert report.valve_frames == len(r.frames) and report.rc_frames == 3 and report.heartbeat_frames >= 1
+    logged = _valve_frames(path)
+    assert logged[-1].values == N4 and max(abs(v - NEUTRAL) for f in logged for v in f.values) == 1000
+
+
+def test_status_counts_sent_frames_and_refused_commands(make_rig):
+    r = make_rig()
+    r.start()
+    now = r.test.get_clock().now().nanoseconds * 1e-9
+    r.publish((NEUTRAL + 100,) * 4, now)
+    r.publish((NEUTRAL + 100,) * 4, now)  # duplicate stamp
+    r.publish((20000, NEUTRAL, NEUTRAL, NEUTRAL), now + 0.001)  # out of range (uint16 allows it)
+    r.publish((NEUTRAL,) * 4, now - 1.0)  # stale stamp
+    r.publish((NEUTRAL + 200,) * 4, now + 0.002)
+    st = r.new_status(lambda s: s.commands_received == 5, 'five commands counted')
+    assert st.commands_rejected == 3 and st.state == STATE_ARMED and 0 <= st.last_command_age < 0.2
+    assert r.node.bridge.status(0.0).rejected_by_reason == {'duplicate_stamp': 1, 'out_of_range': 1,
+                                                             'stale_stamp': 1}
+    st = r.new_status(lambda s: s.state == STATE_WATCHDOG_NEUTRAL, 'the watchdog')
+    assert st.last_command_age > 0.2 and tuple(st.last_sent) == N4
+    assert r.node.trigger_deactivate() == SUCCESS
+    st = r.new_status()
+    r.drain()
+    assert st.frames_sent == len(r.frames) and tuple(st.last_sent) == N4  # every frame counted, none lost
+    assert st.watchdog_trips == 1 and st.state == STATE_DISARMED
+
+
+def test_bad_parameters_fail_configure_and_are_refused_at_runtime(make_rig):
+    r = make_rig(envelope_min=[9000, 2190, 2190, 2190])
+    assert r.node.trigger_configure() == FAILURE
+    assert r.node.bus is None and r.peer.recv(timeout=0.0) is None
+    assert 'envelope_min.swing' in r.node.set_parameters([Parameter('slew_rate', value=[1e4] * 4)])[0].reason
+    assert r.node.set_parameters([Parameter('envelope_min', value=[2190] * 4)])[0].successful  # the fix
+    res = r.node.set_parameters([Parameter('watchdog_timeout_s', value=-1.0),
+                                 Parameter('control_rate_hz', value=5000.0),
+                                 Parameter('log_file', value='bus.txt'),
+                                 Parameter('can_channel', value='can1')])
+    assert not any(x.successful for x in res)
+    assert 'watchdog_timeout_s' in res[0].reason and 'control_rate_hz' in res[1].reason
+    assert 'log_file' in res[2].reason and 'read-only' in res[3].reason
+    with pytest.raises(ValueError, match='control_period_s'):  # 5 Hz is slower than the 0.2 s watchdog
+        check_parameters({**r.node._params(), 'control_rate_hz': 4.0})
+    r.configure()  # the corrected value applies at the next configure
+    assert r.node.bridge.config.envelope_min == (2190,) * 4 and r.last() == N4
+
+
+def test_params_file_lists_every_parameter_and_configures(make_rig):
+    path = ROOT / 'params' / 'ros' / 'can_bridge.yaml'
+    params = yaml.safe_load(path.read_text())['can_bridge']['ros__parameters']
+    assert set(params) == {name for name, *_ in PARAMETERS}
+    assert check_parameters(params) == SafetyConfig()  # the machine file keeps the core's defaults
+    r = make_rig(cli_args=['--ros-args', '--params-file', str(path)], can_interface='virtual')
+    r.configure()
+    assert r.node.get_parameter('can_interface').value == 'virtual'  # test override of socketcan
+    assert list(r.node.get_parameter('slew_rate').value) == params['slew_rate']
+    assert r.node.bridge.config == SafetyConfig()
+
+
+def test_sigterm_ends_the_node_process_with_a_final_neutral_frame(tmp_path):
+    tag = uuid.uuid4().hex[:12]
+    log = tmp_path / 'proc.log'
+    proc = start_node('exact_ros', 'can_bridge', '-r', f'__ns:=/cbp{tag}', '-p', f'can_channel:=proc-{tag}-vbus',
+                      '-p', 'auto_arm:=true', '-p', f'command_topic:=/cbp{tag}/valve_cmd', '-p', f'log_file:={log}')
+    try:
+        with RosContext() as ros:
+            node = ros.node('sigterm_test')
+            got: list[BridgeStatus] = []
+            node.create_subscription(BridgeStatus, f'/cbp{tag}/can_bridge/status', got.append, 10)
+            pub = node.create_publisher(ValveCommand, f'/cbp{tag}/valve_cmd', 10)
+            clock = node.get_clock()
+            node.create_timer(0.02, lambda: pub.publish(valve_msg([NEUTRAL + 500] * 4, clock.now().nanoseconds * 1e-9)))
+            ros.spin_until(lambda: any(m.state == STATE_ARMED and m.last_sent[0] == NEUTRAL + 500 for m in got),
+                           20, 'the process to follow a command')
+            proc.send_signal(signal.SIGTERM)  # while commands still arrive
+            out, _ = proc.communicate(timeout=20)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0, out
+    assert 'auto_arm: armed' in out and 'exit: final neutral frame sent' in out, out
+    report = validate_log(log)
+    assert report.ok and report.valve_frames >= 5, report.summary()  # neutral, 3-frame ramp, ..., neutral
+    frames = _valve_frames(log)
+    assert frames[0].values == N4 and frames[-1].values == N4
+    assert any(f.values == (NEUTRAL + 500,) * 4 for f in frames)
+
+
+def test_a_failed_configure_ends_the_autostarted_process_with_code_1():
+    proc = start_node('exact_ros', 'can_bridge', '-r', f'__ns:=/cbf{uuid.uuid4().hex[:12]}',
+                      '-p', 'dbc_file:=/nonexistent/excavator.dbc')
+    out, _ = proc.communicate(timeout=20)
+    assert proc.returncode == 1, out
+    assert 'configure failed: DBC /nonexistent/excavator.dbc' in out and 'DBC file not found' in out
