@@ -231,3 +231,18 @@ def test_canlog_cli_and_bad_paths(tmp_path, capsys):
         FrameLogger(tmp_path / 'x.csv')
     with pytest.raises(FileNotFoundError, match='missing.blf'):
         list(read_log(tmp_path / 'missing.blf'))
+
+
+def test_blf_log_with_a_digit_heavy_channel_name(tmp_path):
+    """python-can's BLF writer chokes on channel names ending in large numbers: the logger copes."""
+    import can
+
+    from exact.bridge.canlog import FrameLogger, read_log
+
+    path = tmp_path / 'bus.blf'
+    with FrameLogger(path) as log:
+        for k in range(5):
+            log.log(can.Message(arbitration_id=0x0CFF1080, is_extended_id=True, data=bytes(8), timestamp=1.0 + k,
+                                channel='vbus2110368'))
+    assert log.frames == 5 and log.write_errors == 0
+    assert len(list(read_log(path))) == 5

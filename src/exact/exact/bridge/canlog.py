@@ -44,11 +44,28 @@ class FrameLogger:
         _check_suffix(self.path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._writer = can.Logger(str(self.path))
+        self._blf = self.path.suffix.lower() == '.blf'
         self.frames = 0
+        #: frames that could not be written (full disk, writer error): counted, never raised into the bridge
+        self.write_errors = 0
+        self.last_error = ''
 
     def log(self, msg: can.Message) -> None:
-        """Append one frame (its own timestamp is written)."""
-        self._writer.on_message_received(msg)
+        """Append one frame (its own timestamp is written). A write failure is counted, not raised: logging
+        must never stop the safety loop that calls it."""
+        if self._blf and not isinstance(msg.channel, int):
+            # python-can's BLF writer reads a channel number out of the channel name's trailing digits and fails
+            # on large ones (e.g. a virtual channel 'bus2110368'): log such frames on channel 0
+            msg = can.Message(timestamp=msg.timestamp, arbitration_id=msg.arbitration_id,
+                              is_extended_id=msg.is_extended_id, is_remote_frame=msg.is_remote_frame,
+                              is_error_frame=msg.is_error_frame, dlc=msg.dlc, data=msg.data, channel=0,
+                              is_rx=msg.is_rx)
+        try:
+            self._writer.on_message_received(msg)
+        except Exception as exc:  # noqa: BLE001 - any writer failure is reported through the counters
+            self.write_errors += 1
+            self.last_error = f'{type(exc).__name__}: {exc}'
+            return
         self.frames += 1
 
     def close(self) -> None:

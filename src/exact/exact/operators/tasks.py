@@ -62,7 +62,7 @@ class ScriptedOperator:
         self.map = valve_map if valve_map is not None else ValveMap.probe(sim.plant)
         if human is None:  # digging operators work the levers harder than the careful reach operator; joint
             # targets are slid at a steadier pace
-            human = {'reach': HumanConfig(pace=(0.30, 0.44)),
+            human = {'reach': HumanConfig(pace=(0.32, 0.46)),
                      'dig_dump': HumanConfig(pace=(0.5, 0.65), pause_s=(0.1, 0.4)),
                      'dig_dump_return': HumanConfig(pace=(0.22, 0.29))}[task]
         self.hand = HumanHand(self.map, human, sim.config.dt)
