@@ -1,0 +1,393 @@
+"""Training data of the ACT policy: schema bags -> (joints, images, action chunk) samples, cached in memory.
+
+One bag is one episode (:mod:`exact.data.schema`); recordings of the simulator and of people driving the machine
+over the remote control (the ``recorder`` node) look the same, so any directory of schema bags works. Sample t
+of an episode is
+
+    state          joints[t]                      (state_dim,)  normalised   [rad] before normalisation
+    images         every configured stream at t   (N, H, W, 3)  uint8, resized to the config's resolution
+    actions        a[t .. t + K - 1]              (K, A)        normalised   [counts] or [rad] before
+    action_is_pad  steps past the episode end     (K,)          bool, True = padded
+
+Actions come from ``/excavator/valve_cmd`` [counts] (``action_mode`` 'valve': reach, dig_dump) or from
+``/excavator/joint_target`` [rad] ('joint': dig_dump_return); every topic is aligned to the joint-state
+timeline by ``exact.data.bagio.load_episode`` (nearest header stamp within ``tolerance``). Images are decoded
+and resized ONCE at load and kept as uint8 (memory: steps x streams x H x W x 3 bytes, e.g. 12 episodes x 400
+steps x 3 streams at 96x128 = 0.5 GiB); the trainer converts a batch to floats with
+``exact.policy.normalize.images_to_tensor``.
+
+Bad data is an error naming the bag and the topic, never dropped: a missing topic or stream, steps without an
+action or frame within the tolerance (how many, and which), non-finite joints, too few steps.
+
+Tasks: ``resolve_task_config`` sets the image streams (reach: camera; dig_dump, dig_dump_return: camera, dig,
+dump) and the action mode (dig_dump_return: joint) of a config; ``split_episodes`` holds one episode out for
+validation as in the paper.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch.utils.data import Dataset
+
+from exact.data import bagio, schema
+from exact.policy.chunks import make_chunks
+from exact.policy.config import PolicyConfig
+from exact.policy.normalize import Normalizer, prepare_image
+
+#: Tasks of the paper (same names as ``exact.operators.tasks.TASKS``).
+TASKS: tuple[str, ...] = ('reach', 'dig_dump', 'dig_dump_return')
+#: Image streams each task feeds the policy (the paper adds the elevation maps where the task digs and dumps).
+TASK_STREAMS: dict[str, tuple[str, ...]] = {
+    'reach': ('camera',),
+    'dig_dump': ('camera', 'dig', 'dump'),
+    'dig_dump_return': ('camera', 'dig', 'dump'),
+}
+#: Action space of each task (same as ``exact.operators.tasks.TASK_MODE``).
+TASK_ACTION_MODE: dict[str, str] = {'reach': 'valve', 'dig_dump': 'valve', 'dig_dump_return': 'joint'}
+#: Topic the actions of each action mode are read from.
+ACTION_TOPICS: dict[str, str] = {'valve': schema.VALVE_CMD, 'joint': schema.JOINT_TARGET}
+#: Default alignment tolerance between a joint state and the action / frame of the same step [s] (half a period).
+DEFAULT_TOLERANCE_S: float = 0.05
+
+_DEFAULTS = PolicyConfig()
+
+
+class DatasetError(bagio.BagError):
+    """A bag cannot be used as training data; the message names the bag and, where it applies, the topic."""
+
+
+@dataclasses.dataclass
+class EpisodeArrays:
+    """One episode ready for training (data units, images resized).
+
+    Attributes:
+        path: The bag.
+        joints: (T, state_dim) measured joint positions [rad].
+        actions: (T, action_dim) actions [counts] (valve mode) or [rad] (joint mode).
+        images: (T, N, H, W, 3) uint8 frames of the configured streams, in the config's order.
+        streams: Stream names of ``images``' second axis.
+    """
+
+    path: Path
+    joints: np.ndarray
+    actions: np.ndarray
+    images: np.ndarray
+    streams: tuple[str, ...]
+
+    @property
+    def name(self) -> str:
+        """Bag directory name (what ``--val-episode`` refers to)."""
+        return self.path.name
+
+    def __len__(self) -> int:
+        return int(self.joints.shape[0])
+
+
+# ----------------------------------------------------------------------------------------------------------
+# task -> configuration
+
+
+def check_task(task: str) -> str:
+    """Return ``task`` if it is one of ``TASKS``, else raise ``ValueError`` listing them."""
+    if task not in TASKS:
+        raise ValueError(f'task: unknown task {task!r}; known: {list(TASKS)}')
+    return task
+
+
+def resolve_task_config(config: PolicyConfig, task: str, streams: Sequence[str] | None = None,
+                        action_mode: str | None = None) -> tuple[PolicyConfig, list[str]]:
+    """Apply the task's image streams and action mode to ``config``; returns the config and what was decided.
+
+    Precedence per field: an explicit argument (``streams``, ``action_mode``: the CLI's ``--streams`` and
+    ``--action-mode``) > a config value that differs from ``PolicyConfig``'s default (the file deliberately
+    says otherwise) > the task's value. The shipped ``params/policy/*.yaml`` spell out the defaults
+    (``[camera]``, ``valve``), so with them the task decides; to train a dig task on the camera alone, pass
+    ``streams=['camera']``. Applying it twice gives the same config.
+    """
+    check_task(task)
+    notes = []
+    changes: dict[str, Any] = {}
+    for name, given, task_value in (('image_streams', tuple(streams) if streams else None, TASK_STREAMS[task]),
+                                    ('action_mode', action_mode, TASK_ACTION_MODE[task])):
+        have = getattr(config, name)
+        if given is not None:
+            value, why = given, 'given explicitly'
+        elif have != getattr(_DEFAULTS, name):
+            value, why = have, 'from the config'
+        else:
+            value, why = task_value, f'from task {task}'
+        if value != task_value:
+            why += f' (task {task} would use {_show(task_value)})'
+        notes.append(f'{name} {_show(value)}: {why}')
+        changes[name] = value
+    return config.replace(**changes), notes
+
+
+# ----------------------------------------------------------------------------------------------------------
+# splitting
+
+
+def split_episodes(paths: str | Path | Iterable[str | Path], val_episode: str | None = None) -> tuple[list[Path], Path]:
+    """Hold one episode out for validation (the paper keeps one per task for testing).
+
+    Args:
+        paths: Bags and directories of bags.
+        val_episode: Name (bag directory name) or path of the held-out bag; None takes the last bag in sorted
+            order of names (deterministic).
+
+    Returns:
+        (training bags sorted by name, held-out bag).
+    """
+    bags = sorted(bagio.bag_paths(paths), key=lambda p: (p.name, str(p)))
+    names = [p.name for p in bags]
+    if len(set(names)) != len(names):
+        dup = sorted({n for n in names if names.count(n) > 1})
+        raise ValueError(f'episodes: several bags share the name(s) {dup}; names must identify episodes')
+    if len(bags) < 2:
+        raise ValueError(f'episodes: need at least 2 bags (training + one held out), found {len(bags)} in '
+                         f'{[str(p) for p in bags] or paths}')
+    if val_episode is None:
+        held = bags[-1]
+    else:
+        wanted = Path(val_episode)
+        matches = [p for p in bags if p.name == wanted.name and (len(wanted.parts) == 1 or
+                                                                  p.resolve() == wanted.resolve())]
+        if not matches:
+            raise ValueError(f'val_episode: no bag named {val_episode!r}; episodes: {names}')
+        held = matches[0]
+    return [p for p in bags if p != held], held
+
+
+# ----------------------------------------------------------------------------------------------------------
+# loading
+
+
+def required_topics(config: PolicyConfig) -> dict[str, str]:
+    """Topic -> what it is needed for, for ``config``'s action mode and image streams."""
+    needed = {schema.JOINT_STATES: 'the joint-state observation',
+              ACTION_TOPICS[config.action_mode]: f'the actions (action_mode {config.action_mode})'}
+    for stream in config.image_streams:
+        needed[schema.IMAGE_TOPICS[stream]] = f'image stream {stream!r}'
+    return needed
+
+
+def load_episode_arrays(path: str | Path, config: PolicyConfig, tolerance: float = DEFAULT_TOLERANCE_S,
+                        min_steps: int | None = None, task: str | None = None,
+                        on_frame: Callable[[], None] | None = None) -> EpisodeArrays:
+    """Read one bag into ``EpisodeArrays`` for ``config`` (streams, resolution, action mode).
+
+    Args:
+        path: The bag.
+        config: Policy configuration (use ``resolve_task_config`` first for a task).
+        tolerance: Alignment tolerance of actions and frames to the joint states [s].
+        min_steps: Fewest steps an episode may have; default ``config.chunk_size`` (a shorter episode has no
+            unpadded chunk at all).
+        task: Only named in error messages.
+        on_frame: Called once per step after its frames are decoded (progress bars).
+
+    Raises:
+        DatasetError: naming the bag and topic, for every problem listed in the module docstring.
+    """
+    path = Path(path)
+    min_steps = config.chunk_size if min_steps is None else int(min_steps)
+    for_what = f' (task {task})' if task else ''
+    needed = required_topics(config)
+    try:
+        present = bagio.bag_topics(path)
+    except bagio.BagError as exc:
+        raise DatasetError(path, exc.reason, exc.topic) from exc
+    for topic, what in needed.items():
+        if topic not in present:
+            raise DatasetError(path, f'topic missing: needed for {what}{for_what}; the bag has '
+                                     f'{sorted(present)}', topic)
+        if present[topic][1] == 0:
+            raise DatasetError(path, f'topic has no messages: needed for {what}{for_what}', topic)
+    try:
+        ep = bagio.load_episode(path, topics=list(needed), tolerance=tolerance, require=list(needed))
+    except bagio.BagError as exc:
+        raise DatasetError(path, exc.reason, exc.topic) from exc
+    steps = len(ep)
+    if steps < min_steps:
+        raise DatasetError(path, f'episode has {steps} steps, fewer than the {min_steps} needed (chunk_size '
+                                 f'{config.chunk_size}; lower min_steps to accept it)', schema.JOINT_STATES)
+    joints = np.asarray(ep.joints, dtype=np.float64)
+    if joints.shape[1] != config.state_dim:
+        raise DatasetError(path, f'joint states have {joints.shape[1]} values, the policy expects state_dim '
+                                 f'{config.state_dim}', schema.JOINT_STATES)
+    _check_finite(path, schema.JOINT_STATES, joints, 'steps have non-finite joint positions', tolerance=None)
+    action_topic = ACTION_TOPICS[config.action_mode]
+    actions = ep.valve if config.action_mode == 'valve' else ep.joint_target
+    actions = np.asarray(actions, dtype=np.float64)
+    if actions.shape[1] != config.action_dim:
+        raise DatasetError(path, f'actions have {actions.shape[1]} values, the policy expects action_dim '
+                                 f'{config.action_dim}', action_topic)
+    _check_finite(path, action_topic, actions, 'steps have no action', tolerance)
+    images = np.empty((steps, config.num_streams, config.image_height, config.image_width, 3), dtype=np.uint8)
+    frames = [ep.images[stream] for stream in config.image_streams]
+    no_frame: dict[str, list[int]] = {stream: [] for stream in config.image_streams}
+    for t in range(steps):
+        for n, (stream, seq) in enumerate(zip(config.image_streams, frames)):
+            try:
+                images[t, n] = prepare_image(seq[t], config.image_height, config.image_width, f'{stream} frame {t}')
+            except IndexError:  # no frame within the tolerance of this step
+                no_frame[stream].append(t)
+            except ValueError as exc:
+                raise DatasetError(path, str(exc), schema.IMAGE_TOPICS[stream]) from exc
+        if on_frame is not None:
+            on_frame()
+    for stream, missing in no_frame.items():
+        if missing:
+            raise DatasetError(path, _missing_message(len(missing), steps, np.array(missing),
+                                                      f'steps have no {stream!r} frame', tolerance),
+                               schema.IMAGE_TOPICS[stream])
+    return EpisodeArrays(path=path, joints=joints, actions=actions, images=images, streams=config.image_streams)
+
+
+def load_all(paths: str | Path | Iterable[str | Path], config: PolicyConfig, tolerance: float = DEFAULT_TOLERANCE_S,
+             min_steps: int | None = None, task: str | None = None, progress: bool = True) -> list[EpisodeArrays]:
+    """``load_episode_arrays`` for every bag, with one tqdm bar over all steps (``progress``)."""
+    from tqdm import tqdm
+
+    bags = bagio.bag_paths(paths)
+    total = 0
+    for p in bags:
+        try:
+            total += bagio.bag_topics(p).get(schema.JOINT_STATES, ('', 0))[1]
+        except bagio.BagError as exc:
+            raise DatasetError(p, exc.reason, exc.topic) from exc
+    out = []
+    with tqdm(total=total, unit='step', desc='loading episodes', disable=not progress, dynamic_ncols=True) as bar:
+        for p in bags:
+            bar.set_postfix_str(p.name)
+            out.append(load_episode_arrays(p, config, tolerance, min_steps, task, on_frame=lambda: bar.update(1)))
+    return out
+
+
+# ----------------------------------------------------------------------------------------------------------
+# the dataset
+
+
+class EpisodeDataset(Dataset):
+    """All samples of some episodes, in memory; ``dataset[i]`` is a dict of tensors (see the module docstring).
+
+    Args:
+        source: Bags / directories of bags, or already loaded ``EpisodeArrays``.
+        config: Policy configuration; with ``task`` it is first passed through ``resolve_task_config``.
+        task: Task name (sets streams and action mode; named in errors), or None to use ``config`` as it is.
+        normalizer: Statistics to normalise with (a validation set passes the training set's); None fits them on
+            these episodes.
+        tolerance: Alignment tolerance [s] (when loading bags).
+        min_steps: Fewest steps per episode (default ``chunk_size``).
+        progress: Show a tqdm bar while loading bags.
+
+    Attributes:
+        config: The (resolved) configuration.
+        episodes: The ``EpisodeArrays``, in order.
+        normalizer: The statistics in use.
+        episode_index, step_index: (n,) episode and step of every sample.
+    """
+
+    def __init__(self, source: str | Path | Sequence[str | Path] | Sequence[EpisodeArrays], config: PolicyConfig,
+                 task: str | None = None, normalizer: Normalizer | None = None,
+                 tolerance: float = DEFAULT_TOLERANCE_S, min_steps: int | None = None, progress: bool = True) -> None:
+        if task is not None:
+            config, _ = resolve_task_config(config, task)
+        self.config = config
+        self.task = task
+        if isinstance(source, (str, Path)):
+            source = [source]
+        source = list(source)
+        if not source:
+            raise ValueError('EpisodeDataset: no episodes given')
+        if all(isinstance(s, EpisodeArrays) for s in source):
+            episodes = source
+        elif any(isinstance(s, EpisodeArrays) for s in source):
+            raise TypeError('EpisodeDataset: give either bag paths or EpisodeArrays, not a mix')
+        else:
+            episodes = load_all(bagio.bag_paths(source), config, tolerance, min_steps, task, progress)
+        for ep in episodes:
+            want = (config.num_streams, config.image_height, config.image_width, 3)
+            if ep.streams != config.image_streams or ep.images.shape[1:] != want:
+                raise ValueError(f'{ep.path}: episode was loaded for streams {list(ep.streams)} at '
+                                 f'{ep.images.shape[2:4]}, the config wants {list(config.image_streams)} at '
+                                 f'{want[1:3]}')
+        self.normalizer = normalizer or Normalizer.fit([e.joints for e in episodes], [e.actions for e in episodes])
+        if self.normalizer.state_dim != config.state_dim or self.normalizer.action_dim != config.action_dim:
+            raise ValueError(f'EpisodeDataset: normalizer dims ({self.normalizer.state_dim}, '
+                             f'{self.normalizer.action_dim}) do not match the config ({config.state_dim}, '
+                             f'{config.action_dim})')
+        states, chunks, pads = [], [], []
+        for ep in episodes:
+            states.append(self.normalizer.normalize_state(ep.joints).astype(np.float32))  # (T, S)
+            chunk, pad = make_chunks(self.normalizer.normalize_action(ep.actions), config.chunk_size)  # (T, K, A)
+            chunks.append(chunk.astype(np.float32))
+            pads.append(pad)
+        lengths = [len(e) for e in episodes]
+        self.episode_index = np.repeat(np.arange(len(episodes)), lengths)  # (n,)
+        self.step_index = np.concatenate([np.arange(n) for n in lengths])  # (n,)
+        # one contiguous array per field: a batch is one fancy index, no per-sample collation
+        self._state = torch.from_numpy(np.concatenate(states))  # (n, S) float32
+        self._actions = torch.from_numpy(np.concatenate(chunks))  # (n, K, A) float32
+        self._pad = torch.from_numpy(np.concatenate(pads))  # (n, K) bool
+        self._images = torch.from_numpy(np.concatenate([e.images for e in episodes]))  # (n, N, H, W, 3) uint8
+        # keep the episodes as views into the one concatenated copy (the caller's arrays can then be freed)
+        starts = np.concatenate([[0], np.cumsum(lengths)])
+        self.episodes: list[EpisodeArrays] = [dataclasses.replace(e, images=self._images[a:b].numpy())
+                         for e, a, b in zip(episodes, starts[:-1], starts[1:])]
+
+    def __len__(self) -> int:
+        return int(self._state.shape[0])
+
+    def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
+        if not -len(self) <= index < len(self):
+            raise IndexError(f'sample {index} out of range for {len(self)} samples')
+        return {'state': self._state[index], 'images': self._images[index], 'actions': self._actions[index],
+                'action_is_pad': self._pad[index]}
+
+    def batch(self, indices: Sequence[int] | np.ndarray | torch.Tensor) -> dict[str, torch.Tensor]:
+        """Samples ``indices`` stacked: state (B, S), images (B, N, H, W, 3) uint8, actions (B, K, A), pad (B, K)."""
+        idx = torch.as_tensor(np.asarray(indices, dtype=np.int64))
+        return {'state': self._state[idx], 'images': self._images[idx], 'actions': self._actions[idx],
+                'action_is_pad': self._pad[idx]}
+
+    @property
+    def names(self) -> list[str]:
+        """Episode (bag) names."""
+        return [e.name for e in self.episodes]
+
+    @property
+    def image_bytes(self) -> int:
+        """Memory held by the cached frames [bytes]."""
+        return int(self._images.numel())
+
+
+# ----------------------------------------------------------------------------------------------------------
+# helpers
+
+
+def _check_finite(path: Path, topic: str, values: np.ndarray, what: str, tolerance: float | None) -> None:
+    bad = np.flatnonzero(~np.all(np.isfinite(values), axis=1))
+    if bad.size:
+        raise DatasetError(path, _missing_message(bad.size, len(values), bad, what, tolerance), topic)
+
+
+def _missing_message(count: int, steps: int, which: np.ndarray, what: str, tolerance: float | None) -> str:
+    shown = ', '.join(str(int(i)) for i in which[:10]) + (', ...' if len(which) > 10 else '')
+    within = f' within {tolerance:g} s of the joint state' if tolerance is not None else ''
+    return (f'{count} of {steps} {what}{within} (steps {shown}); the episode is not used silently with gaps: '
+            f're-record it, repair the bag, or leave it out')
+
+
+def _show(value: Any) -> str:
+    return repr(list(value)) if isinstance(value, tuple) else repr(value)
+
+
+__all__ = ['ACTION_TOPICS', 'DEFAULT_TOLERANCE_S', 'TASKS', 'TASK_ACTION_MODE', 'TASK_STREAMS', 'DatasetError',
+           'EpisodeArrays', 'EpisodeDataset', 'check_task', 'load_all', 'load_episode_arrays', 'required_topics',
+           'resolve_task_config', 'split_episodes']
