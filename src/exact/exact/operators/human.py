@@ -34,6 +34,8 @@ class HumanConfig:
         fine_scale: gain and pace factor during final positioning.
         anticipation_s: the operator extrapolates the motion it sees this far ahead [s] (it knows the machine
             reacts late and coasts), which keeps its corrections from oscillating.
+        push_rate: how fast the operator pushes a stalled lever further [fraction of full deflection per s].
+        push_threshold: ... when the joint is still this far from its goal [rad].
     """
 
     reaction_s: tuple[float, float] = (0.2, 0.4)
@@ -46,6 +48,8 @@ class HumanConfig:
     dead_zone_guess: tuple[float, float] = (0.9, 1.1)
     fine_scale: float = 0.5
     anticipation_s: tuple[float, float] = (0.5, 0.7)
+    push_rate: float = 0.2
+    push_threshold: float = 0.05
 
 
 class HumanHand:
@@ -70,6 +74,7 @@ class HumanHand:
         self.dz_belief = self._dz * u(c.dead_zone_guess)
         self.anticipation = u(c.anticipation_s)
         self._vel = np.zeros(4)
+        self._push = np.zeros(4)
         self._seen: deque[np.ndarray] = deque([np.asarray(q0, dtype=np.float64)] * (self.delay_steps + 1),
                                               maxlen=self.delay_steps + 1)
         self.lever = np.zeros(4)
@@ -107,6 +112,11 @@ class HumanHand:
             v = np.where(active, v, 0.0)
         counts = self.map.command(v)
         lever = (counts - NEUTRAL) / NEUTRAL
+        # a joint that should move but does not (the lever sits in the dead zone): the operator pushes harder,
+        # a little more every step, until it moves
+        stalled = (v != 0.0) & (np.abs(self._vel) < 0.01) & (np.abs(err) > self.config.push_threshold)
+        self._push = np.where(stalled, np.minimum(self._push + self.config.push_rate * self.dt, 0.15), 0.0)
+        lever = np.where(v != 0.0, np.sign(lever) * (np.abs(lever) + self._push), lever)
         # the operator's belief of the dead zone, not the calibrated one
         moving = np.abs(lever) > 1e-6
         true_dz = self._dz

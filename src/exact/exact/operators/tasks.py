@@ -62,7 +62,7 @@ class ScriptedOperator:
         self.map = valve_map if valve_map is not None else ValveMap.probe(sim.plant)
         if human is None:  # digging operators work the levers harder than the careful reach operator; joint
             # targets are slid at a steadier pace
-            human = {'reach': HumanConfig(pace=(0.32, 0.46)),
+            human = {'reach': HumanConfig(pace=(0.28, 0.40), pause_s=(0.8, 2.2)),
                      'dig_dump': HumanConfig(pace=(0.5, 0.65), pause_s=(0.1, 0.4)),
                      'dig_dump_return': HumanConfig(pace=(0.22, 0.29))}[task]
         self.hand = HumanHand(self.map, human, sim.config.dt)
@@ -134,8 +134,8 @@ class ScriptedOperator:
             above = top + np.array([0, 0, rng.uniform(1.2, 1.8)])
             return [
                 self._wp('align above cone', above, pitch, az, tol=0.15),
-                self._wp('down to cone', top + np.array([0, 0, rng.uniform(0.05, 0.15)]), pitch, az, tol=0.08,
-                         hold_s=rng.uniform(0.8, 1.5), fine=True),
+                self._wp('down to cone', top + np.array([0, 0, rng.uniform(0.05, 0.15)]), pitch, az, tol=0.12,
+                         hold_s=rng.uniform(2.0, 3.5), fine=True),
             ]
         dz, dp = ter.dig_zone, ter.dump_zone
         az_dig = math.atan2(dz.center_y, dz.center_x) + rng.uniform(-0.12, 0.12)
