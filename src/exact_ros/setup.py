@@ -24,6 +24,12 @@ setup(
             'valve_talker = exact_ros.nodes.valve_talker:main',
             'valve_listener = exact_ros.nodes.valve_listener:main',
             'can_bridge = exact_ros.nodes.can_bridge:main',
+            'sim_excavator = exact_ros.nodes.sim_excavator:main',
+            'elevation_map_cropper = exact_ros.nodes.elevation_map_cropper:main',
+            'camera_preprocessor = exact_ros.nodes.camera_preprocessor:main',
+            'bag_player = exact_ros.nodes.bag_player:main',
+            'recorder = exact_ros.nodes.recorder:main',
+            'act_policy = exact_ros.nodes.act_policy:main',
         ],
     },
 )

@@ -1,0 +1,183 @@
+"""act_policy: the ACT policy on the machine's inputs at 10 Hz (a thin wrapper of exact.policy and exact.control.guard).
+
+Inputs: joint states (``joints_topic``), the preprocessed camera image and, for the dig tasks, the dig/dump
+elevation images (sensor_msgs/Image or CompressedImage, any size: resized to the checkpoint's). Every control
+period it checks that each input the checkpoint needs is fresh (header stamp within ``max_age_*`` of the node
+clock), runs inference and temporal ensembling (``exact.policy.inference.PolicyRunner``) and publishes the action:
+a ValveCommand (valve tasks) or a JointState of joint targets (joint task), plus the ActionChunk it came from.
+Stale inputs give the hold action (neutral valves / the last measured joints) instead, reset the ensembler and are
+counted; so are steps whose compute time overran the control period (``~/status``, diagnostic_msgs).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import CompressedImage, Image, JointState
+
+from exact.control.guard import GuardConfig, InputGuard, safe_action
+from exact.data.bagio import decode_image
+from exact.machine.params import load_excavator
+from exact.policy.ensemble import TemporalEnsembler
+from exact.policy.inference import PolicyRunner
+from exact_msgs.msg import ActionChunk, ValveCommand
+from exact_ros.convert import from_time, joint_positions, joint_state_msg, to_time, valve_msg
+
+#: (name, default, description with units, read_only)
+PARAMETERS: tuple[tuple[str, object, str, bool], ...] = (
+    ('checkpoint', '', 'policy checkpoint (.pt) written by exact train', True),
+    ('rate_hz', 10.0, 'control rate (0, 100] [Hz]; the checkpoint was trained at 10 Hz', True),
+    ('ensemble_mode', '', "'ensemble' or 'off' (open-loop chunks); '' = the checkpoint's", True),
+    ('ensemble_m', -1.0, 'temporal-ensembling weight exp(-m i); < 0 = the checkpoint\'s', True),
+    ('max_age_joints', 0.25, 'joint states older than this -> hold action [s]', True),
+    ('max_age_images', 0.5, 'images older than this -> hold action [s]', True),
+    ('joints_topic', '/excavator/joint_states', 'measured joints (JointState)', True),
+    ('camera_topic', '/camera/front/preprocessed', 'front camera image (Image or CompressedImage)', True),
+    ('camera_compressed', False, 'camera_topic carries CompressedImage', True),
+    ('dig_topic', '/elevation/dig', 'dig-zone elevation image (Image)', True),
+    ('dump_topic', '/elevation/dump', 'dump-zone elevation image (Image)', True),
+    ('valve_topic', '/excavator/valve_cmd', 'ValveCommand output (valve tasks)', True),
+    ('target_topic', '/excavator/joint_target', 'joint-target output (joint task)', True),
+    ('chunk_topic', '/exact/action_chunk', 'ActionChunk output', True),
+)
+
+
+class ActPolicy(Node):
+    def __init__(self, **kwargs) -> None:
+        super().__init__('act_policy', **kwargs)
+        for name, default, text, read_only in PARAMETERS:
+            self.declare_parameter(name, default, ParameterDescriptor(description=text, read_only=read_only))
+        p = {name: self.get_parameter(name).value for name, *_ in PARAMETERS}
+        if not p['checkpoint']:
+            raise ValueError('parameter checkpoint: give the policy checkpoint file')
+        if not 0 < p['rate_hz'] <= 100:
+            raise ValueError(f"parameter rate_hz: {p['rate_hz']} must lie in (0, 100] [Hz]")
+        self.runner = PolicyRunner.from_checkpoint(p['checkpoint'], resize=True)
+        cfg = self.runner.config
+        if p['ensemble_mode'] or p['ensemble_m'] >= 0:
+            self.runner.ensembler = TemporalEnsembler(
+                cfg.chunk_size, p['ensemble_m'] if p['ensemble_m'] >= 0 else cfg.temporal_ensemble_m,
+                p['ensemble_mode'] or cfg.temporal_ensemble_mode)
+        self.mode = cfg.action_mode
+        self.streams = tuple(cfg.image_streams)
+        machine = load_excavator()
+        self._qmin, self._qmax = np.asarray(machine.joint_min), np.asarray(machine.joint_max)
+        ages = {'joints': p['max_age_joints'], **{s: p['max_age_images'] for s in self.streams}}
+        self.guard = InputGuard(GuardConfig(max_age=ages))
+        self.period = 1.0 / p['rate_hz']
+        self.joints: np.ndarray | None = None
+        self.images: dict[str, np.ndarray] = {}
+        self.counters = {'steps': 0, 'stale_steps': 0, 'held_steps': 0, 'non_finite': 0, 'clamped': 0,
+                         'deadline_overruns': 0}
+        self.step_times: list[float] = []
+        self.create_subscription(JointState, p['joints_topic'], self._on_joints, qos_profile_sensor_data)
+        topics = {'camera': p['camera_topic'], 'dig': p['dig_topic'], 'dump': p['dump_topic']}
+        for s in self.streams:
+            kind = CompressedImage if s == 'camera' and p['camera_compressed'] else Image
+            self.create_subscription(kind, topics[s], self._image_cb(s), qos_profile_sensor_data)
+        if self.mode == 'valve':
+            self._out = self.create_publisher(ValveCommand, p['valve_topic'], 10)
+        else:
+            self._out = self.create_publisher(JointState, p['target_topic'], 10)
+        self._chunk_pub = self.create_publisher(ActionChunk, p['chunk_topic'], 10)
+        self._status_pub = self.create_publisher(DiagnosticStatus, '~/status', 10)
+        self._was_fresh = False
+        self.create_timer(self.period, self._on_control)
+        self.create_timer(1.0, self._on_status)
+        self.get_logger().info(f"{p['checkpoint']}: {self.mode} actions from {list(self.streams)} + joints, "
+                               f"chunk {cfg.chunk_size}, ensemble {self.runner.ensembler.mode}, {p['rate_hz']} Hz")
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_joints(self, msg: JointState) -> None:
+        try:
+            self.joints = joint_positions(msg)
+        except ValueError as exc:
+            self.get_logger().error(f'joint states refused: {exc}', throttle_duration_sec=1.0)
+            return
+        self.guard.update('joints', from_time(msg.header.stamp))
+
+    def _image_cb(self, stream: str):
+        def callback(msg) -> None:
+            try:
+                self.images[stream] = decode_image(msg)
+            except ValueError as exc:
+                self.get_logger().error(f'{stream} image refused: {exc}', throttle_duration_sec=1.0)
+                return
+            self.guard.update(stream, from_time(msg.header.stamp))
+        return callback
+
+    def _on_control(self) -> None:
+        t0 = time.perf_counter()
+        now = self._now()
+        check = self.guard.check(now)
+        action = chunk = None
+        if check.fresh:
+            action, chunk = self.runner.step(self.joints, {s: self.images[s] for s in self.streams})
+        else:
+            self.counters['stale_steps'] += 1
+            if self._was_fresh:
+                self.get_logger().warning(f'{check.describe()}: hold action', throttle_duration_sec=1.0)
+            self.runner.reset()  # a stale gap breaks the chunks' continuity
+        self._was_fresh = check.fresh
+        hold_q = self.joints if self.joints is not None else np.zeros(4)
+        out, flags = safe_action(action, self.mode, check.fresh, hold_q, self._qmin, self._qmax)
+        c = self.counters
+        c['steps'] += 1
+        c['held_steps'] += flags.held
+        c['non_finite'] += flags.non_finite
+        c['clamped'] += flags.clamped
+        if self.mode == 'valve':
+            self._out.publish(valve_msg(out, now))
+        elif self.joints is not None:
+            self._out.publish(joint_state_msg(out, now))
+        if chunk is not None:
+            msg = ActionChunk(mode=ActionChunk.MODE_VALVE if self.mode == 'valve' else ActionChunk.MODE_JOINT,
+                              chunk_length=len(chunk), period=float(self.period),
+                              values=[float(v) for v in np.asarray(chunk).reshape(-1)],
+                              ensembled=[float(v) for v in out], inference_time=float(self.runner.last_forward_s))
+            msg.header.stamp = to_time(now)
+            self._chunk_pub.publish(msg)
+        dt = time.perf_counter() - t0
+        self.step_times.append(dt)
+        if dt > self.period:
+            c['deadline_overruns'] += 1
+            self.get_logger().warning(f'step took {1e3 * dt:.1f} ms > {1e3 * self.period:.0f} ms period',
+                                      throttle_duration_sec=5.0)
+
+    def _on_status(self) -> None:
+        times = np.asarray(self.step_times[-100:]) * 1e3
+        kv = {**{k: str(v) for k, v in self.counters.items()},
+              'step_ms_p50': f'{np.percentile(times, 50):.2f}' if len(times) else 'nan',
+              'step_ms_p99': f'{np.percentile(times, 99):.2f}' if len(times) else 'nan'}
+        level = DiagnosticStatus.OK if not self.counters['deadline_overruns'] else DiagnosticStatus.WARN
+        msg = DiagnosticStatus(level=level, name='act_policy', message=self.guard.check(self._now()).describe(),
+                               values=[KeyValue(key=k, value=v) for k, v in kv.items()])
+        self._status_pub.publish(msg)
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = ActPolicy()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,85 @@
+"""act_policy over real DDS: joints and images in -> valve commands and chunks out; stale inputs -> neutral."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import Image, JointState
+
+from exact.constants import NEUTRAL
+from exact.policy.act import build_act
+from exact.policy.checkpoint import save_checkpoint
+from exact.policy.config import PolicyConfig
+from exact.policy.normalize import Normalizer
+from exact_msgs.msg import ActionChunk, ValveCommand
+from exact_ros.convert import joint_state_msg, to_time
+from exact_ros.nodes.act_policy import ActPolicy
+from rosutil import RosContext
+
+
+@pytest.fixture(scope='module')
+def checkpoint(tmp_path_factory):
+    torch.manual_seed(0)
+    cfg = PolicyConfig(image_height=32, image_width=48, chunk_size=5, hidden_dim=32, num_heads=4, ff_dim=64,
+                       encoder_layers=1, decoder_layers=1, cvae_encoder_layers=1, backbone_base_width=8,
+                       norm_groups=4, backbone_blocks=(1, 1, 1, 1), dropout=0.0)
+    rng = np.random.default_rng(0)
+    norm = Normalizer.fit([rng.normal(size=(50, 4))], [NEUTRAL + 2000 * rng.normal(size=(50, 4))])
+    path = tmp_path_factory.mktemp('ckpt') / 'tiny.pt'
+    save_checkpoint(path, build_act(cfg), norm, extra={'task': 'reach'})
+    return path
+
+
+def image_msg(rgb: np.ndarray, t: float) -> Image:
+    msg = Image(height=rgb.shape[0], width=rgb.shape[1], encoding='rgb8', step=3 * rgb.shape[1],
+                data=rgb.tobytes())
+    msg.header.stamp = to_time(t)
+    return msg
+
+
+def test_inputs_to_valve_commands_and_stale_neutral(checkpoint):
+    with RosContext() as ros:
+        node = ActPolicy(context=ros.context, parameter_overrides=[
+            Parameter('checkpoint', value=str(checkpoint)), Parameter('rate_hz', value=20.0),
+            Parameter('max_age_images', value=0.3), Parameter('max_age_joints', value=0.3)])
+        ros.executor.add_node(node)
+        ros.nodes.append(node)
+        peer = ros.node('peer')
+        js_pub = peer.create_publisher(JointState, '/excavator/joint_states', 10)
+        cam_pub = peer.create_publisher(Image, '/camera/front/preprocessed', 10)
+        valves, chunks = [], []
+        peer.create_subscription(ValveCommand, '/excavator/valve_cmd',
+                                 lambda m: valves.append((peer.get_clock().now().nanoseconds * 1e-9, m)), 10)
+        peer.create_subscription(ActionChunk, '/exact/action_chunk', chunks.append, 10)
+        ros.spin_until(lambda: js_pub.get_subscription_count() and cam_pub.get_subscription_count(), 20,
+                       'act_policy to subscribe')
+        rng = np.random.default_rng(1)
+        img = rng.integers(0, 255, (48, 64, 3), dtype=np.uint8)  # another size: resized to the checkpoint's
+
+        def feed():
+            now = peer.get_clock().now().nanoseconds * 1e-9
+            js_pub.publish(joint_state_msg([0.1, 0.2, 1.3, 0.5], now))
+            cam_pub.publish(image_msg(img, now))
+
+        # stale before any input: neutral
+        ros.spin_until(lambda: len(valves) >= 2, 10, 'neutral commands before inputs')
+        assert all([m.swing, m.boom, m.stick, m.bucket] == [NEUTRAL] * 4 for _, m in valves)
+        # fresh inputs: the policy's (untrained, so not neutral) commands and chunks
+        peer.create_timer(0.05, feed)
+        ros.spin_until(lambda: len(chunks) >= 5, 20, 'action chunks')
+        assert chunks[-1].chunk_length == 5 and len(chunks[-1].values) == 20
+        live = [m for _, m in valves[-3:]]
+        assert any([m.swing, m.boom, m.stick, m.bucket] != [NEUTRAL] * 4 for m in live)
+        assert all(0 <= v <= 16380 for m in live for v in (m.swing, m.boom, m.stick, m.bucket))
+        # sensor dropout: stop feeding -> neutral within max_age + one period
+        for t in list(peer.timers):
+            t.cancel()
+        stop = peer.get_clock().now().nanoseconds * 1e-9
+        ros.spin_until(lambda: [valves[-1][1].swing, valves[-1][1].boom, valves[-1][1].stick,
+                                valves[-1][1].bucket] == [NEUTRAL] * 4 and valves[-1][0] > stop, 10,
+                       'neutral after the dropout')
+        first_neutral = next(t for t, m in valves if t > stop and [m.swing, m.boom, m.stick, m.bucket] == [NEUTRAL] * 4)
+        assert first_neutral - stop < 0.3 + 0.05 + 0.1  # max age + one period + delivery
+        assert node.counters['stale_steps'] > 0 and node.counters['steps'] > 5
