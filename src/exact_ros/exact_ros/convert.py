@@ -73,3 +73,103 @@ def bridge_status_msg(data, t: float) -> BridgeStatus:
                  'rc_frames_decoded'):
         setattr(msg, name, int(getattr(data, name)))
     return msg
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# images and point clouds (sim_excavator, elevation_map_cropper, camera_preprocessor)
+# Appended section: its imports are here so the functions above stay untouched.
+import importlib  # noqa: E402
+
+import cv2  # noqa: E402
+from sensor_msgs.msg import CompressedImage, Image, PointCloud2, PointField  # noqa: E402
+
+from exact.data.bagio import decode_image, decode_point_cloud  # noqa: E402
+
+
+def image_msg(rgb, t: float, frame_id: str = 'map') -> Image:
+    """sensor_msgs/Image (rgb8) from an RGB uint8 (H, W, 3) array, stamped ``t`` [s]."""
+    a = np.asarray(rgb)
+    if a.dtype != np.uint8 or a.ndim != 3 or a.shape[2] != 3:
+        raise ValueError(f'expected an RGB uint8 (H, W, 3) image, got {a.dtype} {a.shape}')
+    msg = Image()
+    msg.header.stamp = to_time(t)
+    msg.header.frame_id = frame_id
+    msg.height, msg.width = int(a.shape[0]), int(a.shape[1])
+    msg.encoding = 'rgb8'
+    msg.is_bigendian = 0
+    msg.step = 3 * msg.width
+    msg.data = np.ascontiguousarray(a).tobytes()
+    return msg
+
+
+def compressed_image_msg(rgb, t: float, fmt: str = 'jpeg', quality: int = 90,
+                         frame_id: str = 'camera_front') -> CompressedImage:
+    """sensor_msgs/CompressedImage ('jpeg' or 'png') from an RGB uint8 (H, W, 3) array, stamped ``t`` [s]."""
+    a = np.asarray(rgb)
+    if a.dtype != np.uint8 or a.ndim != 3 or a.shape[2] != 3:
+        raise ValueError(f'expected an RGB uint8 (H, W, 3) image, got {a.dtype} {a.shape}')
+    if fmt not in ('jpeg', 'png'):
+        raise ValueError(f"image format must be 'jpeg' or 'png', got {fmt!r}")
+    params = [cv2.IMWRITE_JPEG_QUALITY, int(quality)] if fmt == 'jpeg' else []
+    ok, buf = cv2.imencode('.jpg' if fmt == 'jpeg' else '.png', cv2.cvtColor(a, cv2.COLOR_RGB2BGR), params)
+    if not ok:
+        raise ValueError(f'cannot encode a {a.shape} image as {fmt}')
+    msg = CompressedImage()
+    msg.header.stamp = to_time(t)
+    msg.header.frame_id = frame_id
+    msg.format = fmt
+    msg.data = buf.tobytes()
+    return msg
+
+
+def image_array(msg: Image | CompressedImage) -> np.ndarray:
+    """RGB uint8 (H, W, 3) of a sensor_msgs Image (rgb8, bgr8, mono8) or CompressedImage (ValueError if not)."""
+    return decode_image(msg)
+
+
+def point_cloud_msg(points, t: float, frame_id: str = 'lidar') -> PointCloud2:
+    """sensor_msgs/PointCloud2 with float32 fields x, y, z [m] from an (N, 3) array, stamped ``t`` [s]."""
+    p = np.ascontiguousarray(np.asarray(points, dtype='<f4').reshape(-1, 3))
+    msg = PointCloud2()
+    msg.header.stamp = to_time(t)
+    msg.header.frame_id = frame_id
+    msg.height, msg.width = 1, int(len(p))
+    msg.fields = [PointField(name=n, offset=4 * i, datatype=PointField.FLOAT32, count=1) for i, n in enumerate('xyz')]
+    msg.is_bigendian = False
+    msg.point_step, msg.row_step = 12, 12 * int(len(p))
+    msg.data = p.tobytes()
+    msg.is_dense = bool(np.isfinite(p).all())
+    return msg
+
+
+def point_cloud_array(msg: PointCloud2) -> np.ndarray:
+    """(N, 3) float32 x, y, z [m] of a PointCloud2 with FLOAT32 x, y, z fields (ValueError if not)."""
+    return decode_point_cloud(msg)
+
+
+def joint_velocities(msg: JointState) -> np.ndarray | None:
+    """(4,) velocities [rad/s] of a JointState in joint order, or None if it carries none."""
+    names = list(msg.name)
+    if len(msg.velocity) != len(names):
+        return None
+    if names == list(JOINT_NAMES):
+        return np.asarray(msg.velocity, dtype=np.float64)
+    joint_positions(msg)  # the same name checks
+    return np.array([msg.velocity[names.index(n)] for n in JOINT_NAMES], dtype=np.float64)
+
+
+def stamp_seconds(msg) -> float:
+    """Header stamp [s] of a message with a std_msgs/Header."""
+    return from_time(msg.header.stamp)
+
+
+def message_class(msgtype: str) -> type:
+    """The rclpy message class of a type name 'pkg/msg/Type' (ValueError naming it if not installed)."""
+    pkg, sep, name = msgtype.partition('/msg/')
+    if not sep or not pkg or not name or '/' in name:
+        raise ValueError(f'message type {msgtype!r} is not of the form pkg/msg/Type')
+    try:
+        cls = getattr(importlib.import_module(f'{pkg}.msg'), name)
+    except (ImportError, AttributeError) as exc:
+        raise ValueError(f'message type {msgtype!r} is not installed: {exc}') from exc
+    return cls

@@ -1,0 +1,18 @@
+# act_policy (src/exact_ros/exact_ros/nodes/act_policy.py): ACT inference + temporal ensembling at 10 Hz.
+#   ros2 run exact_ros act_policy --ros-args --params-file params/ros/act_policy.yaml -p checkpoint:=runs/reach/best.pt
+act_policy:
+  ros__parameters:
+    checkpoint: ''                    # policy checkpoint written by exact train (required)
+    rate_hz: 10.0                     # [Hz] control rate (the data's rate)
+    ensemble_mode: ''                 # ensemble | off; '' = the checkpoint's
+    ensemble_m: -1.0                  # exp(-m i) weights; < 0 = the checkpoint's (0.01)
+    max_age_joints: 0.25              # [s] older joint states -> hold action (neutral / hold position)
+    max_age_images: 0.5               # [s] older images -> hold action
+    joints_topic: /excavator/joint_states
+    camera_topic: /camera/front/preprocessed
+    camera_compressed: false
+    dig_topic: /elevation/dig
+    dump_topic: /elevation/dump
+    valve_topic: /excavator/valve_cmd
+    target_topic: /excavator/joint_target
+    chunk_topic: /exact/action_chunk

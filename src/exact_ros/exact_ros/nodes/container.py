@@ -1,0 +1,68 @@
+"""container: several nodes in one process, sharing one executor (and so one python-can ``virtual`` bus).
+
+    container --node exact_ros.nodes.sim_excavator:SimExcavator --node exact_ros.nodes.can_bridge:CanBridge \\
+        --ros-args --params-file params/ros/sim_excavator.yaml --params-file params/ros/can_bridge.yaml
+
+Each ``--node`` is ``module:Class`` of an rclpy Node; parameters come from the ROS arguments (params files are
+keyed by node name). Lifecycle nodes with an ``autostart`` parameter are configured and activated. python-can's
+virtual bus only links the threads of one process, which is why the simulated excavator and the CAN bridge run
+together here off the machine (on the machine they talk over socketcan and run as separate processes).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
+
+
+def load_class(spec: str):
+    module, _, name = spec.partition(':')
+    if not name:
+        raise ValueError(f'--node {spec!r}: expected module:Class')
+    return getattr(importlib.import_module(module), name)
+
+
+def main(args=None) -> int:
+    argv = sys.argv[1:] if args is None else list(args)
+    ros_args = argv[argv.index('--ros-args'):] if '--ros-args' in argv else []
+    own = argv[:len(argv) - len(ros_args)]
+    parser = argparse.ArgumentParser(prog='container', description=__doc__.splitlines()[0])
+    parser.add_argument('--node', action='append', required=True, help='module:Class of a node (repeat)')
+    opts = parser.parse_args(own)
+    classes = [load_class(s) for s in opts.node]
+    rclpy.init(args=['container', *ros_args])
+    executor = SingleThreadedExecutor()
+    nodes = []
+    rc = 0
+    try:
+        for cls in classes:
+            node = cls()
+            nodes.append(node)
+            executor.add_node(node)
+            if isinstance(node, LifecycleNode) and node.has_parameter('autostart') and \
+                    node.get_parameter('autostart').value:
+                if (node.trigger_configure() != TransitionCallbackReturn.SUCCESS
+                        or node.trigger_activate() != TransitionCallbackReturn.SUCCESS):
+                    node.get_logger().error('autostart: configure/activate failed')
+                    rc = 1
+        if rc == 0:
+            executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        for node in reversed(nodes):
+            if hasattr(node, 'close_bus'):
+                node.close_bus('exit')
+            executor.remove_node(node)
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return rc
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
