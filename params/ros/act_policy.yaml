@@ -6,8 +6,10 @@ act_policy:
     rate_hz: 10.0                     # [Hz] control rate (the data's rate)
     ensemble_mode: ''                 # ensemble | off; '' = the checkpoint's
     ensemble_m: -1.0                  # exp(-m i) weights; < 0 = the checkpoint's (0.01)
-    max_age_joints: 0.25              # [s] older joint states -> hold action (neutral / hold position)
-    max_age_images: 0.5               # [s] older images -> hold action
+    max_age_joints: 0.15              # [s] older joint states -> hold action (neutral / hold position)
+    max_age_images: 0.15              # [s] older images -> hold action
+    guard_rate_hz: 50.0               # [Hz] input-age checks between steps: a dropout -> hold action at once
+    threads: 1                        # torch CPU threads
     joints_topic: /excavator/joint_states
     camera_topic: /camera/front/preprocessed
     camera_compressed: false

@@ -30,6 +30,7 @@ setup(
             'bag_player = exact_ros.nodes.bag_player:main',
             'recorder = exact_ros.nodes.recorder:main',
             'act_policy = exact_ros.nodes.act_policy:main',
+            'container = exact_ros.nodes.container:main',
         ],
     },
 )

@@ -36,8 +36,10 @@ PARAMETERS: tuple[tuple[str, object, str, bool], ...] = (
     ('rate_hz', 10.0, 'control rate (0, 100] [Hz]; the checkpoint was trained at 10 Hz', True),
     ('ensemble_mode', '', "'ensemble' or 'off' (open-loop chunks); '' = the checkpoint's", True),
     ('ensemble_m', -1.0, 'temporal-ensembling weight exp(-m i); < 0 = the checkpoint\'s', True),
-    ('max_age_joints', 0.25, 'joint states older than this -> hold action [s]', True),
-    ('max_age_images', 0.5, 'images older than this -> hold action [s]', True),
+    ('max_age_joints', 0.15, 'joint states older than this -> hold action [s]', True),
+    ('max_age_images', 0.15, 'images older than this -> hold action [s]', True),
+    ('guard_rate_hz', 50.0, 'input-age checks between control steps: a dropout -> hold action at once [Hz]', True),
+    ('threads', 1, 'torch CPU threads for inference (1 avoids oversubscribing the cores) [count]', True),
     ('joints_topic', '/excavator/joint_states', 'measured joints (JointState)', True),
     ('camera_topic', '/camera/front/preprocessed', 'front camera image (Image or CompressedImage)', True),
     ('camera_compressed', False, 'camera_topic carries CompressedImage', True),
@@ -57,8 +59,12 @@ class ActPolicy(Node):
         p = {name: self.get_parameter(name).value for name, *_ in PARAMETERS}
         if not p['checkpoint']:
             raise ValueError('parameter checkpoint: give the policy checkpoint file')
-        if not 0 < p['rate_hz'] <= 100:
-            raise ValueError(f"parameter rate_hz: {p['rate_hz']} must lie in (0, 100] [Hz]")
+        for name in ('rate_hz', 'guard_rate_hz'):
+            if not 0 < p[name] <= 1000:
+                raise ValueError(f'parameter {name}: {p[name]} must lie in (0, 1000] [Hz]')
+        import torch
+
+        torch.set_num_threads(max(1, int(p['threads'])))
         self.runner = PolicyRunner.from_checkpoint(p['checkpoint'], resize=True)
         cfg = self.runner.config
         if p['ensemble_mode'] or p['ensemble_m'] >= 0:
@@ -90,6 +96,7 @@ class ActPolicy(Node):
         self._status_pub = self.create_publisher(DiagnosticStatus, '~/status', 10)
         self._was_fresh = False
         self.create_timer(self.period, self._on_control)
+        self.create_timer(1.0 / p['guard_rate_hz'], self._on_guard)
         self.create_timer(1.0, self._on_status)
         self.get_logger().info(f"{p['checkpoint']}: {self.mode} actions from {list(self.streams)} + joints, "
                                f"chunk {cfg.chunk_size}, ensemble {self.runner.ensembler.mode}, {p['rate_hz']} Hz")
@@ -114,6 +121,11 @@ class ActPolicy(Node):
                 return
             self.guard.update(stream, from_time(msg.header.stamp))
         return callback
+
+    def _on_guard(self) -> None:
+        """Between control steps: the moment an input goes stale, send the hold action (do not wait a period)."""
+        if self._was_fresh and not self.guard.check(self._now()).fresh:
+            self._on_control()
 
     def _on_control(self) -> None:
         t0 = time.perf_counter()
