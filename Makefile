@@ -4,11 +4,13 @@ SHELL := /bin/bash
 .DEFAULT_GOAL := help
 RUN := tools/run.sh
 
-.PHONY: help setup build demo test lint clean
+.PHONY: help setup build demo smoke test lint clean
 
 help:
 	@echo "make setup   venv with pinned packages + colcon build (idempotent)"
-	@echo "make demo    the main job"
+	@echo "make demo    the main job: reach closed loop over DDS + CAN against the simulated excavator"
+	@echo "             (DEMO_ARGS=--retrain to train the policy first)"
+	@echo "make smoke   two node processes exchanging ValveCommands over DDS"
 	@echo "make test    lint + the whole test suite (what CI runs)"
 	@echo "make lint    ruff"
 	@echo "make clean   remove build/ install/ log/ (keeps .venv)"
@@ -19,7 +21,10 @@ setup:
 build: setup
 
 demo: setup
-	@tools/demo.sh
+	@tools/demo.sh $(DEMO_ARGS)
+
+smoke: setup
+	@tools/smoke.sh
 
 lint: setup
 	@$(RUN) ruff check .
