@@ -14,10 +14,8 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import CompressedImage, Image, JointState
@@ -29,6 +27,7 @@ from exact.policy.ensemble import TemporalEnsembler
 from exact.policy.inference import PolicyRunner
 from exact_msgs.msg import ActionChunk, ValveCommand
 from exact_ros.convert import from_time, joint_positions, joint_state_msg, to_time, valve_msg
+from exact_ros.node_main import run_node
 
 #: (name, default, description with units, read_only)
 PARAMETERS: tuple[tuple[str, object, str, bool], ...] = (
@@ -177,18 +176,7 @@ class ActPolicy(Node):
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = ActPolicy()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(ActPolicy, 'act_policy', args, (ValueError, OSError, KeyError))
 
 
 if __name__ == '__main__':

@@ -9,10 +9,7 @@ counted and logged (throttled), never republished.
 
 from __future__ import annotations
 
-import rclpy
-import rclpy.logging
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import CompressedImage, Image
@@ -20,6 +17,7 @@ from sensor_msgs.msg import CompressedImage, Image
 from exact.data import schema
 from exact.io.images import ImagePreprocess
 from exact_ros.convert import image_array, image_msg
+from exact_ros.node_main import run_node
 
 INPUT_TYPES = ('auto', 'compressed', 'raw')
 QOS_NAMES = ('best_effort', 'reliable')
@@ -91,21 +89,7 @@ class CameraPreprocessor(Node):
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    try:
-        node = CameraPreprocessor()
-    except ValueError as exc:
-        rclpy.logging.get_logger('camera_preprocessor').error(str(exc))
-        rclpy.try_shutdown()
-        return 1
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(CameraPreprocessor, 'camera_preprocessor', args)
 
 
 if __name__ == '__main__':

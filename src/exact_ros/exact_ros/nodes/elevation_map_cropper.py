@@ -18,10 +18,7 @@ from __future__ import annotations
 
 from collections import OrderedDict
 
-import rclpy
-import rclpy.logging
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import Image, JointState, PointCloud2
@@ -33,6 +30,7 @@ from exact.world.elevation import ElevationMapConfig
 from exact.world.worksite import load_sensors_config, load_worksite_config
 from exact.world.zones import ZoneBox
 from exact_ros.convert import image_msg, joint_positions, point_cloud_array, stamp_seconds
+from exact_ros.node_main import run_node
 
 QOS_NAMES = ('best_effort', 'reliable')
 _E = load_sensors_config().elevation
@@ -156,21 +154,7 @@ class ElevationMapCropper(Node):
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    try:
-        node = ElevationMapCropper()
-    except (ValueError, OSError) as exc:
-        rclpy.logging.get_logger('elevation_map_cropper').error(str(exc))
-        rclpy.try_shutdown()
-        return 1
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(ElevationMapCropper, 'elevation_map_cropper', args)
 
 
 if __name__ == '__main__':

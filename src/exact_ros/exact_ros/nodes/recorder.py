@@ -22,7 +22,6 @@ from pathlib import Path
 import rclpy
 import rclpy.logging
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
@@ -30,6 +29,7 @@ from exact.data import schema
 from exact.data.bagio import BagError
 from exact.io.recording import StreamingBagWriter, parse_topics, unfinished_mcap
 from exact_ros.convert import message_class
+from exact_ros.node_main import run_node
 
 #: (name, default, description with units). All read-only.
 PARAMETERS: tuple[tuple[str, object, str], ...] = (
@@ -142,22 +142,8 @@ class Recorder(Node):
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    try:
-        node = Recorder()
-    except (ValueError, BagError, OSError) as exc:
-        rclpy.logging.get_logger('recorder').error(str(exc))
-        rclpy.try_shutdown()
-        return 1
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.close()  # also after SIGINT/SIGTERM: the bag is finalised
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    # the bag is finalised on every exit, also after SIGINT/SIGTERM
+    return run_node(Recorder, 'recorder', args, (ValueError, BagError, OSError), on_exit=lambda n: n.close())
 
 
 if __name__ == '__main__':

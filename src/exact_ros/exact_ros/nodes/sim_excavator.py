@@ -25,11 +25,8 @@ from __future__ import annotations
 import time
 
 import can
-import rclpy
-import rclpy.logging
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.serialization import deserialize_message
@@ -51,6 +48,7 @@ from exact_ros.convert import (
     point_cloud_msg,
     valve_values,
 )
+from exact_ros.node_main import run_node
 
 SOURCES = ('valve_topic', 'can', 'joint_target')
 QOS_NAMES = ('best_effort', 'reliable')
@@ -257,21 +255,7 @@ class SimExcavator(Node):
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    try:
-        node = SimExcavator()
-    except (ValueError, OSError, BagError, can.CanError) as exc:
-        rclpy.logging.get_logger('sim_excavator').error(f'start failed: {exc}')
-        rclpy.try_shutdown()
-        return 1
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(SimExcavator, 'sim_excavator', args, (ValueError, OSError, BagError, can.CanError))
 
 
 if __name__ == '__main__':

@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import math
 
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from exact.constants import NEUTRAL
 from exact_msgs.msg import ValveCommand
 from exact_ros.convert import valve_msg
+from exact_ros.node_main import run_node
 
 
 class ValveTalker(Node):
@@ -41,16 +40,8 @@ class ValveTalker(Node):
         self._sent += 1
 
 
-def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = ValveTalker()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+def main(args=None) -> int:
+    return run_node(ValveTalker, 'valve_talker', args)
 
 
 if __name__ == '__main__':

@@ -1,0 +1,37 @@
+"""The one ``main`` of the ExACT nodes (Jazzy idiom, ros2/demos): init, build, spin, clean exit.
+
+A node whose construction fails on bad parameters or inputs (``ValueError``, ``OSError``, a bag or CAN error...)
+logs the reason and the process exits with code 1; SIGINT/SIGTERM end the spin cleanly (code 0) and ``on_exit``
+(e.g. finalising a bag) still runs before the node is destroyed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import rclpy
+import rclpy.logging
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+
+def run_node(factory: Callable[[], Node], name: str, args=None, startup_errors: tuple = (ValueError, OSError),
+             on_exit: Callable[[Node], None] | None = None) -> int:
+    """Build the node with ``factory`` and spin it until shutdown; return the process exit code."""
+    rclpy.init(args=args)
+    try:
+        node = factory()
+    except startup_errors as exc:
+        rclpy.logging.get_logger(name).error(f'start failed: {exc}')
+        rclpy.try_shutdown()
+        return 1
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if on_exit is not None:
+            on_exit(node)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
