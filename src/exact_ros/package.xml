@@ -12,6 +12,10 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>python3-can</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
   <exec_depend>exact_msgs</exec_depend>
   <exec_depend>exact</exec_depend>
 
