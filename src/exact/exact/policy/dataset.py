@@ -9,8 +9,9 @@ of an episode is
     actions        a[t .. t + K - 1]              (K, A)        normalised   [counts] or [rad] before
     action_is_pad  steps past the episode end     (K,)          bool, True = padded
 
-Actions come from ``/excavator/valve_cmd`` [counts] (``action_mode`` 'valve': reach, dig_dump) or from
-``/excavator/joint_target`` [rad] ('joint': dig_dump_return); every topic is aligned to the joint-state
+Actions come from ``/excavator/valve_cmd`` [counts] (``action_mode`` 'valve': reach, dig_dump; a bag recorded
+over the remote control without it: the operator's ``/rc/valve_cmd``) or from ``/excavator/joint_target`` [rad]
+('joint': dig_dump_return); every topic is aligned to the joint-state
 timeline by ``exact.data.bagio.load_episode`` (nearest header stamp within ``tolerance``). Images are decoded
 and resized ONCE at load and kept as uint8 (memory: steps x streams x H x W x 3 bytes, e.g. 12 episodes x 400
 steps x 3 streams at 96x128 = 0.5 GiB); the trainer converts a batch to floats with
@@ -202,6 +203,13 @@ def load_episode_arrays(path: str | Path, config: PolicyConfig, tolerance: float
         present = bagio.bag_topics(path)
     except bagio.BagError as exc:
         raise DatasetError(path, exc.reason, exc.topic) from exc
+    action_topic = ACTION_TOPICS[config.action_mode]
+    if (config.action_mode == 'valve' and present.get(schema.VALVE_CMD, ('', 0))[1] == 0
+            and present.get(schema.RC_VALVE_CMD, ('', 0))[1] > 0):
+        # a demonstration recorded over the remote control: the operator's commands are the actions
+        what = needed.pop(action_topic)
+        action_topic = schema.RC_VALVE_CMD
+        needed[action_topic] = what + ' (remote-control recording: /excavator/valve_cmd absent)'
     for topic, what in needed.items():
         if topic not in present:
             raise DatasetError(path, f'topic missing: needed for {what}{for_what}; the bag has '
@@ -221,8 +229,10 @@ def load_episode_arrays(path: str | Path, config: PolicyConfig, tolerance: float
         raise DatasetError(path, f'joint states have {joints.shape[1]} values, the policy expects state_dim '
                                  f'{config.state_dim}', schema.JOINT_STATES)
     _check_finite(path, schema.JOINT_STATES, joints, 'steps have non-finite joint positions', tolerance=None)
-    action_topic = ACTION_TOPICS[config.action_mode]
-    actions = ep.valve if config.action_mode == 'valve' else ep.joint_target
+    if config.action_mode == 'joint':
+        actions = ep.joint_target
+    else:
+        actions = ep.valve if action_topic == schema.VALVE_CMD else ep.rc_valve
     actions = np.asarray(actions, dtype=np.float64)
     if actions.shape[1] != config.action_dim:
         raise DatasetError(path, f'actions have {actions.shape[1]} values, the policy expects action_dim '
