@@ -15,6 +15,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     'generate': ('exact.sim.generate', 'generate demonstration bags with the virtual excavator'),
     'figures': ('exact.sim.figures', 'contact sheet and bucket-trajectory plot of an episode bag'),
     'train': ('exact.policy.train', 'train an ACT policy on episode bags (checkpoints, loss curve, metrics; DDP)'),
+    'eval': ('exact.policy.evaluate', 'evaluate a policy: paper protocol, closed loop, spectra, baselines, report'),
+    'model': ('exact.workbench.cli', 'valve-model workbench: fit, compare, diagnose and report models on bags'),
 }
 
 

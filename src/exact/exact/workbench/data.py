@@ -1,0 +1,499 @@
+"""Recordings for the workbench: bags -> checked, resampled segments on the model's time grid.
+
+Any bag holding ``/excavator/valve_cmd`` (exact_msgs/ValveCommand) and ``/excavator/joint_states``
+(sensor_msgs/JointState with the joints swing, boom, stick, bucket, in any order) works, whoever recorded it.
+
+What is read and how (``load_dataset``):
+
+- Joint positions come from the joint states' header stamps and positions. Their velocity field is ignored
+  (often empty): velocities are derived from positions by the forward difference ``qdot[n] = (q[n+1] - q[n])
+  / dt``, which is the velocity that command n causes under the simulator's explicit Euler step ``q[n+1] =
+  q[n] + dt * qdot[n]`` (``exact.hydraulics.FitData.from_positions``).
+- Every recording is put on the model's grid ``t0 + k * dt`` (positions linearly interpolated; on a bag
+  recorded at the control rate this returns the samples themselves). The valve command of step n is the
+  command in force at the middle of the step, ``t_n + dt / 2`` (zero-order hold): the command that drives
+  the motion q[n] -> q[n+1], whatever the small offset between the two topics' stamps.
+- The payload is optional: ``payload_topic`` names a topic whose messages carry a number in ``data``
+  (std_msgs/Float64 or Float32) [m^3 or kg]; without it the payload effect is not diagnosable.
+
+Checks (never a silent wrong fit): a missing topic, joint names that are not the four joints, a valve value
+outside 0..16380 counts or stamps that go backwards are errors naming the bag and topic; duplicated stamps
+and non-finite positions are dropped and gaps (joint states or valve commands missing for longer than
+``max_gap``) split the recording into segments, each with a warning saying what was dropped and how much.
+Segments shorter than ``min_samples`` are dropped with a warning. Warnings are collected in
+``Dataset.warnings`` and also issued as ``DataWarning``. Joint limits (``limits``, the machine file by
+default): one-step samples within ``limit_margin`` of a limit are left out of fits (the joint was stopped
+there, not moved by its valve) and free runs stop a joint at its limits, as the virtual excavator does; a
+joint whose data go beyond the file's limits (another machine) gets none, with a warning.
+
+Episodes are split into a fit set and a held-out set (``holdout``, evenly spread, deterministic); a single
+recording is split in time (the last part held out).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from exact.constants import CONTROL_PERIOD_S, JOINT_NAMES, VALVE_MAX, VALVE_MIN
+from exact.data import bagio, schema
+
+PAYLOAD_TYPES = ('std_msgs/msg/Float64', 'std_msgs/msg/Float32')
+
+
+class DataWarning(UserWarning):
+    """Something in the recordings was dropped or changed; the message says what and how much."""
+
+
+@dataclass(frozen=True)
+class LoadOptions:
+    """How recordings are read.
+
+    Attributes:
+        dt: Model control period [s]; the data are put on this grid.
+        max_gap: A joint-state or valve-command gap longer than this splits a recording [s].
+        min_samples: Segments with fewer grid samples are dropped (with a warning).
+        holdout: Fraction of the episodes held out for evaluation, in [0, 0.9]; 0: evaluate on the fit data.
+        payload_topic: Topic with the payload (std_msgs Float64/Float32 ``data``), or None.
+        skip_bad: True: a bag that cannot be used is skipped with a warning instead of an error.
+        limits: Joint limits (mechanical stops) the free runs stop at and near which one-step samples are left
+            out: 'machine' (``params/machine/excavator_21t.yaml``), a machine YAML path, or None (no limits).
+        limit_margin: Samples within this distance of a limit are left out of one-step fits [rad].
+    """
+
+    dt: float = CONTROL_PERIOD_S
+    max_gap: float = 0.25
+    min_samples: int = 20
+    holdout: float = 0.25
+    payload_topic: str | None = None
+    skip_bad: bool = False
+    limits: str | None = 'machine'
+    limit_margin: float = 0.005
+
+    def __post_init__(self) -> None:
+        if not self.dt > 0:
+            raise ValueError(f'dt: must be > 0 [s], got {self.dt}')
+        if not self.max_gap > self.dt:
+            raise ValueError(f'max_gap: must be > dt = {self.dt} [s], got {self.max_gap}')
+        if self.min_samples < 5:
+            raise ValueError(f'min_samples: must be >= 5, got {self.min_samples}')
+        if not 0.0 <= self.holdout <= 0.9:
+            raise ValueError(f'holdout: must be in [0, 0.9], got {self.holdout}')
+        if not self.limit_margin >= 0:
+            raise ValueError(f'limit_margin: must be >= 0 [rad], got {self.limit_margin}')
+
+
+@dataclass
+class Segment:
+    """A gap-free stretch of one recording on the model grid.
+
+    Attributes:
+        source: The bag.
+        part: Number of the segment within the bag (0 when the bag has no gaps).
+        t: Grid times (N,) [s] (header-stamp time base of the bag).
+        q: Measured joint positions (N, 4) [rad].
+        valve: Valve command in force during each step (N, 4) [counts].
+        payload: Payload (N,) [payload unit] or None.
+        heldout: True: used for evaluation only.
+        split: True: the bag gave several segments (the name then carries the part).
+    """
+
+    source: Path
+    part: int
+    t: np.ndarray
+    q: np.ndarray
+    valve: np.ndarray
+    payload: np.ndarray | None = None
+    heldout: bool = False
+    split: bool = False
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    @property
+    def name(self) -> str:
+        """Bag name, with '#part' when the bag was split."""
+        return f'{self.source.name}#{self.part}' if self.split else self.source.name
+
+    def velocity(self, dt: float) -> np.ndarray:
+        """Forward-difference velocities (N-1, 4) [rad/s]: the velocity caused by command n."""
+        return np.diff(self.q, axis=0) / dt
+
+
+@dataclass
+class Dataset:
+    """Checked recordings ready for fitting.
+
+    Attributes:
+        segments: All segments, fit and held-out.
+        dt: Grid period [s].
+        warnings: What was dropped or changed, one line each.
+        notes: Other facts worth knowing (resampling, how the split was made).
+        limits: Joint limits (lower (4,), upper (4,)) [rad] or None: free runs stop a joint there (as the
+            virtual excavator does) and one-step samples within ``limit_margin`` of them are left out.
+        limit_margin: See ``LoadOptions.limit_margin`` [rad].
+        has_payload: Whether a payload series is available.
+    """
+
+    segments: list[Segment]
+    dt: float
+    warnings: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+    limits: tuple[np.ndarray, np.ndarray] | None = None
+    limit_margin: float = 0.005
+    has_payload: bool = False
+
+    @property
+    def fit(self) -> list[Segment]:
+        """Segments used for fitting."""
+        return [s for s in self.segments if not s.heldout]
+
+    @property
+    def heldout(self) -> list[Segment]:
+        """Segments used for evaluation (the fit set if nothing is held out)."""
+        held = [s for s in self.segments if s.heldout]
+        return held or self.fit
+
+    @property
+    def sources(self) -> list[Path]:
+        """The bags, in order."""
+        out: list[Path] = []
+        for s in self.segments:
+            if s.source not in out:
+                out.append(s.source)
+        return out
+
+    def samples(self, which: str = 'all') -> int:
+        """Number of grid samples in 'all', 'fit' or 'heldout' segments."""
+        segs = {'all': self.segments, 'fit': self.fit, 'heldout': self.heldout}[which]
+        return int(sum(len(s) for s in segs))
+
+    def summary(self) -> dict:
+        """Counts for reports: bags, segments and samples of each set."""
+        return {
+            'bags': len(self.sources), 'segments': len(self.segments),
+            'fit': {'segments': len(self.fit), 'samples': self.samples('fit'), 'names': [s.name for s in self.fit]},
+            'heldout': {'segments': len(self.heldout), 'samples': self.samples('heldout'),
+                        'names': [s.name for s in self.heldout]},
+            'dt': self.dt, 'payload': self.has_payload, 'warnings': list(self.warnings), 'notes': list(self.notes),
+            'limits': None if self.limits is None else {j: [float(self.limits[0][i]), float(self.limits[1][i])]
+                                                        for i, j in enumerate(JOINT_NAMES)},
+        }
+
+    def at_limit(self, seg: Segment) -> np.ndarray:
+        """(N-1, 4) bool: one-step samples n whose q[n] or q[n+1] lies within ``limit_margin`` of a limit."""
+        n = len(seg) - 1
+        if self.limits is None:
+            return np.zeros((n, 4), bool)
+        lo, hi = self.limits
+        near = (seg.q <= lo + self.limit_margin) | (seg.q >= hi - self.limit_margin)
+        return near[:-1] | near[1:]
+
+
+# ---------------------------------------------------------------------------------------------------------
+# one bag
+
+
+def _clean_stamps(path: Path, topic: str, stamps: np.ndarray, values: np.ndarray, out: list[str]) -> np.ndarray:
+    """Indices of messages to keep: error on stamps going backwards, drop duplicated stamps (warned)."""
+    if len(stamps) == 0:
+        raise bagio.BagError(path, 'topic has no messages', topic)
+    if not np.all(np.isfinite(stamps)):
+        raise bagio.BagError(path, f'{int((~np.isfinite(stamps)).sum())} non-finite header stamps', topic)
+    d = np.diff(stamps)
+    back = np.flatnonzero(d < 0)
+    if len(back):
+        i = int(back[0]) + 1
+        raise bagio.BagError(path, f'header stamps are not monotonic: {len(back)} go backwards (first: message '
+                                   f'{i} at t={stamps[i]:.6f} s after t={stamps[i - 1]:.6f} s); the recording '
+                                   f'cannot be put on one time line (fix its clock or split the bag)', topic)
+    dup = np.flatnonzero(d == 0) + 1
+    keep = np.ones(len(stamps), bool)
+    if len(dup):
+        differ = int(np.sum(np.any(values[dup] != values[dup - 1], axis=1)))
+        keep[dup] = False
+        extra = f', {differ} of them with different values' if differ else ''
+        out.append(f'{path.name} [{topic}]: dropped {len(dup)} of {len(stamps)} messages '
+                   f'({100 * len(dup) / len(stamps):.1f}%) with a duplicated header stamp{extra} (kept the first)')
+    return np.flatnonzero(keep)
+
+
+def _runs(ok: np.ndarray) -> list[tuple[int, int]]:
+    """(start, stop) of the runs of True in a bool array."""
+    d = np.diff(np.concatenate([[0], ok.astype(np.int8), [0]]))
+    return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1)))
+
+
+def load_bag(path: str | Path, options: LoadOptions = LoadOptions(),
+             out: list[str] | None = None, notes: list[str] | None = None) -> list[Segment]:
+    """Read one bag into checked segments on the ``options.dt`` grid.
+
+    Args:
+        path: The bag directory.
+        options: Reading options.
+        out: List that collects warnings (what was dropped and how much).
+        notes: List that collects notes (resampling).
+
+    Raises:
+        BagError: A topic is missing, joint names are wrong, stamps go backwards or values are out of range.
+    """
+    path = Path(path)
+    out = [] if out is None else out
+    notes = [] if notes is None else notes
+    dt = options.dt
+    topics = [schema.JOINT_STATES, schema.VALVE_CMD] + ([options.payload_topic] if options.payload_topic else [])
+    series = bagio.read_bag(path, topics, require=[schema.JOINT_STATES, schema.VALVE_CMD])
+    js, vc = series[schema.JOINT_STATES], series[schema.VALVE_CMD]
+    if js.msgtype != schema.JOINT_STATE_TYPE:
+        raise bagio.BagError(path, f'expected {schema.JOINT_STATE_TYPE}, found {js.msgtype}', schema.JOINT_STATES)
+    if vc.msgtype != schema.VALVE_COMMAND_TYPE:
+        raise bagio.BagError(path, f'expected {schema.VALVE_COMMAND_TYPE}, found {vc.msgtype}', schema.VALVE_CMD)
+
+    # valve commands: range, stamps
+    bad = ~((vc.values >= VALVE_MIN) & (vc.values <= VALVE_MAX))
+    if bad.any():
+        i, j = (int(x) for x in np.argwhere(bad)[0])
+        raise bagio.BagError(path, f'{int(bad.any(axis=1).sum())} valve commands outside [{VALVE_MIN}, {VALVE_MAX}] '
+                                   f'counts (first: message {i}, joint {JOINT_NAMES[j]} = {vc.values[i, j]:.0f})',
+                             schema.VALVE_CMD)
+    keep = _clean_stamps(path, schema.VALVE_CMD, vc.stamps, vc.values, out)
+    vt, vv = vc.stamps[keep], vc.values[keep]
+
+    # joint states: stamps, non-finite positions
+    keep = _clean_stamps(path, schema.JOINT_STATES, js.stamps, js.values, out)
+    jt, jq = js.stamps[keep], js.values[keep]
+    finite = np.all(np.isfinite(jq), axis=1)
+    if not finite.all():
+        n_bad = int((~finite).sum())
+        cols = [JOINT_NAMES[j] for j in range(4) if not np.isfinite(jq[:, j]).all()]
+        out.append(f'{path.name} [{schema.JOINT_STATES}]: dropped {n_bad} of {len(jq)} messages '
+                   f'({100 * n_bad / len(jq):.1f}%) with non-finite positions (joints {cols})')
+        jt, jq = jt[finite], jq[finite]
+    if len(jt) < 2:
+        raise bagio.BagError(path, f'only {len(jt)} usable joint-state messages', schema.JOINT_STATES)
+
+    t_origin = float(jt[0])
+    jt_rel, vt_rel = jt - t_origin, vt - t_origin
+    intervals = np.diff(jt_rel)
+    median = float(np.median(intervals))
+    if abs(median - dt) > 0.01 * dt or np.mean(np.abs(intervals - median) > 0.05 * dt) > 0.01:
+        notes.append(f'{path.name}: joint states at {1 / median:.1f} Hz (median interval {median * 1e3:.1f} ms) '
+                     f'resampled onto the {1 / dt:g} Hz model grid')
+
+    # stretches of joint states without gaps
+    pieces = []
+    starts = np.concatenate([[0], np.flatnonzero(intervals > options.max_gap) + 1, [len(jt_rel)]])
+    for a, b in zip(starts[:-1], starts[1:]):
+        if b < len(jt_rel) and a < b:
+            gap = jt_rel[b] - jt_rel[b - 1]
+            out.append(f'{path.name} [{schema.JOINT_STATES}]: {gap:.2f} s gap without joint states at '
+                       f't = {jt_rel[b - 1]:.2f} s (about {round(gap / dt) - 1} samples missing): '
+                       f'recording split there')
+        pieces.append((a, b))
+
+    payload_t = payload_v = None
+    if options.payload_topic:
+        ps = series.get(options.payload_topic)
+        if ps is None or len(ps) == 0:
+            raise bagio.BagError(path, 'payload topic missing or empty (bag has: '
+                                       f'{sorted(series)})', options.payload_topic)
+        if ps.msgtype not in PAYLOAD_TYPES:
+            raise bagio.BagError(path, f'payload topic must be one of {list(PAYLOAD_TYPES)}, found {ps.msgtype}',
+                                 options.payload_topic)
+        pv = np.array([float(m.data) for m in ps.values])
+        pk = _clean_stamps(path, options.payload_topic, ps.stamps, pv[:, None], out)
+        payload_t, payload_v = ps.stamps[pk] - t_origin, pv[pk]
+
+    segments: list[Segment] = []
+    dropped_short = 0
+    for a, b in pieces:
+        t0, t1 = jt_rel[a], jt_rel[b - 1]
+        n = int(math.floor((t1 - t0) / dt + 1e-6)) + 1
+        grid = t0 + dt * np.arange(n)
+        if b - a >= 2:
+            q = np.stack([np.interp(grid, jt_rel[a:b], jq[a:b, j]) for j in range(4)], axis=1)
+        else:
+            q = jq[a:b].copy()
+        # valve in force at the middle of each step (zero-order hold), valid only if fresh enough
+        mid = grid + 0.5 * dt
+        k = np.searchsorted(vt_rel, mid, side='right') - 1
+        ok = (k >= 0) & (mid - vt_rel[np.maximum(k, 0)] <= options.max_gap)
+        valve = vv[np.maximum(k, 0)]
+        pl_ok = np.ones(n, bool)
+        payload = None
+        if payload_t is not None:
+            kp = np.searchsorted(payload_t, grid + 1e-3 * dt, side='right') - 1
+            pl_ok = (kp >= 0) & (grid - payload_t[np.maximum(kp, 0)] <= options.max_gap)
+            payload = payload_v[np.maximum(kp, 0)]
+            if np.any(payload[pl_ok] < 0) or not np.all(np.isfinite(payload[pl_ok])):
+                raise bagio.BagError(path, 'payload values must be finite and >= 0', options.payload_topic)
+        valid = ok & pl_ok
+        if not valid.all():
+            n_bad = int((~valid).sum())
+            what = []
+            if not ok.all():
+                what.append(f'{int((~ok).sum())} without a valve command within {options.max_gap} s')
+            if not pl_ok.all():
+                what.append(f'{int((~pl_ok).sum())} without a payload value within {options.max_gap} s')
+            out.append(f'{path.name}: dropped {n_bad} of {n} samples ({100 * n_bad / n:.1f}%) '
+                       f'between t = {t0:.2f} and {t1:.2f} s: {", ".join(what)}')
+        for s, e in _runs(valid):
+            if e - s < options.min_samples:
+                dropped_short += e - s
+                continue
+            segments.append(Segment(path, 0, grid[s:e] + t_origin, q[s:e], valve[s:e].astype(float),
+                                    None if payload is None else payload[s:e].astype(float)))
+    if dropped_short:
+        out.append(f'{path.name}: dropped {dropped_short} samples in pieces shorter than {options.min_samples} '
+                   f'samples ({options.min_samples * dt:.1f} s) between gaps')
+    if not segments:
+        raise bagio.BagError(path, f'no stretch of at least {options.min_samples} samples with both joint states and '
+                                   f'valve commands')
+    for i, s in enumerate(segments):
+        s.part = i
+        s.split = len(segments) > 1
+    return segments
+
+
+# ---------------------------------------------------------------------------------------------------------
+# many bags
+
+
+def _holdout_split(segments: list[Segment], fraction: float, notes: list[str], min_samples: int) -> list[Segment]:
+    """Mark held-out segments: whole bags, evenly spread; one bag: its last part in time."""
+    if fraction <= 0:
+        notes.append('no held-out episodes (holdout = 0): metrics are on the fit data')
+        return segments
+    bags: list[Path] = []
+    for s in segments:
+        if s.source not in bags:
+            bags.append(s.source)
+    if len(bags) >= 2:
+        n_hold = min(len(bags) - 1, max(1, int(round(fraction * len(bags)))))
+        picks = {int(round(x)) for x in np.linspace(0, len(bags) - 1, n_hold + 2)[1:-1]}
+        held = {bags[i] for i in picks}
+        for s in segments:
+            s.heldout = s.source in held
+        notes.append(f'held out {len(held)} of {len(bags)} episodes: {", ".join(sorted(b.name for b in held))}')
+        return segments
+    # one bag: split its samples in time
+    total = sum(len(s) for s in segments)
+    cut_at = (1.0 - fraction) * total
+    out: list[Segment] = []
+    seen = 0
+    for s in segments:
+        if seen + len(s) <= cut_at:
+            out.append(s)
+        elif seen >= cut_at:
+            s.heldout = True
+            out.append(s)
+        else:
+            k = int(round(cut_at - seen))
+            if k >= min_samples and len(s) - k >= min_samples:
+                first = Segment(s.source, s.part, s.t[:k], s.q[:k], s.valve[:k],
+                                None if s.payload is None else s.payload[:k])
+                second = Segment(s.source, s.part + 1, s.t[k:], s.q[k:], s.valve[k:],
+                                 None if s.payload is None else s.payload[k:], heldout=True)
+                out += [first, second]
+            else:
+                s.heldout = seen + len(s) / 2 >= cut_at
+                out.append(s)
+        seen += len(s)
+    for i, s in enumerate(out):
+        s.part = i
+        s.split = len(out) > 1
+    if not any(s.heldout for s in out) or all(s.heldout for s in out):
+        for s in out:
+            s.heldout = False
+        notes.append('one recording too short to split: metrics are on the fit data')
+    else:
+        notes.append(f'one episode: the last {100 * fraction:.0f}% of its samples are held out')
+    return out
+
+
+def _limits(segments: Sequence[Segment], options: LoadOptions, warn: list[str], notes: list[str]
+            ) -> tuple[np.ndarray, np.ndarray] | None:
+    """Joint limits from the machine file; a joint whose data go beyond them gets no limit (warned)."""
+    if options.limits is None:
+        return None
+    from exact.machine.params import load_excavator
+
+    machine = load_excavator(None if options.limits == 'machine' else options.limits)
+    lo = np.asarray(machine.joint_min, dtype=float).copy()
+    hi = np.asarray(machine.joint_max, dtype=float).copy()
+    q_all = np.concatenate([s.q for s in segments])
+    q_lo, q_hi = q_all.min(axis=0), q_all.max(axis=0)
+    for j, joint in enumerate(JOINT_NAMES):
+        if q_lo[j] < lo[j] - 0.05 or q_hi[j] > hi[j] + 0.05:
+            warn.append(f'{joint}: measured positions [{q_lo[j]:+.3f}, {q_hi[j]:+.3f}] rad go beyond the joint limits '
+                        f'of {machine.name} [{lo[j]:+.3f}, {hi[j]:+.3f}] rad: limits ignored for this joint')
+            lo[j], hi[j] = -np.inf, np.inf
+    touched = [joint for j, joint in enumerate(JOINT_NAMES)
+               if q_lo[j] <= lo[j] + options.limit_margin or q_hi[j] >= hi[j] - options.limit_margin]
+    if touched:
+        notes.append(f'joints reaching a limit of {machine.name}: {touched} (free runs stop there; one-step samples '
+                     f'within {options.limit_margin} rad of a limit are left out of fits)')
+    return lo, hi
+
+
+def load_dataset(paths: str | Path | Iterable[str | Path], options: LoadOptions = LoadOptions()) -> Dataset:
+    """Read bags (or directories of bags) into a checked, split ``Dataset``.
+
+    Args:
+        paths: Bags and/or directories of bags (several recordings at once).
+        options: Reading options (grid, gaps, hold-out fraction, payload topic).
+
+    Raises:
+        BagError: A bag cannot be used (unless ``options.skip_bad``: then it is skipped with a warning).
+    """
+    warn: list[str] = []
+    notes: list[str] = []
+    segments: list[Segment] = []
+    payloads = []
+    for p in bagio.bag_paths(paths):
+        try:
+            segs = load_bag(p, options, warn, notes)
+        except bagio.BagError as exc:
+            if not options.skip_bad:
+                raise
+            warn.append(f'skipped {p.name}: {exc.reason}' + (f' [{exc.topic}]' if exc.topic else ''))
+            continue
+        segments += segs
+        payloads.append(segs[0].payload is not None)
+    if not segments:
+        raise bagio.BagError(Path(str(paths)) if isinstance(paths, (str, Path)) else Path('.'),
+                             'no usable recordings')
+    segments = _holdout_split(segments, options.holdout, notes, options.min_samples)
+    limits = _limits(segments, options, warn, notes)
+    ds = Dataset(segments, options.dt, warn, notes, limits, options.limit_margin,
+                 has_payload=bool(payloads) and all(payloads))
+    for w in warn:
+        warnings.warn(w, DataWarning, stacklevel=2)
+    return ds
+
+
+def dataset_from_arrays(records: Sequence[tuple[np.ndarray, np.ndarray]], dt: float = CONTROL_PERIOD_S,
+                        holdout: float = 0.25, payloads: Sequence[np.ndarray] | None = None,
+                        name: str = 'array', limits: str | None = None) -> Dataset:
+    """A ``Dataset`` from in-memory (valve (N, 4) [counts], q (N, 4) [rad]) pairs on the dt grid (no bag)."""
+    segments = []
+    for i, (valve, q) in enumerate(records):
+        valve = np.asarray(valve, dtype=float)
+        q = np.asarray(q, dtype=float)
+        if valve.ndim != 2 or valve.shape[1] != 4 or q.shape != valve.shape:
+            raise ValueError(f'record {i}: valve and q must both be (N, 4), got {valve.shape} and {q.shape}')
+        if not (np.all(np.isfinite(q)) and np.all((valve >= VALVE_MIN) & (valve <= VALVE_MAX))):
+            raise ValueError(f'record {i}: non-finite positions or valve commands outside [0, 16380] counts')
+        pl = None if payloads is None else np.asarray(payloads[i], dtype=float)
+        segments.append(Segment(Path(f'{name}_{i:03d}'), 0, dt * np.arange(len(q)), q, valve, pl))
+    notes: list[str] = []
+    warn: list[str] = []
+    segments = _holdout_split(segments, holdout, notes, 5)
+    opts = LoadOptions(dt=dt, limits=limits)
+    return Dataset(segments, dt, warn, notes, _limits(segments, opts, warn, notes), opts.limit_margin,
+                   has_payload=payloads is not None)
