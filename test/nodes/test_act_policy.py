@@ -4,15 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import torch
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Image, JointState
+from test_e2e import tiny_checkpoint
 
 from exact.constants import NEUTRAL
-from exact.policy.act import build_act
-from exact.policy.checkpoint import save_checkpoint
-from exact.policy.config import PolicyConfig
-from exact.policy.normalize import Normalizer
 from exact_msgs.msg import ActionChunk, ValveCommand
 from exact_ros.convert import joint_state_msg, to_time
 from exact_ros.nodes.act_policy import ActPolicy
@@ -21,15 +17,7 @@ from rosutil import RosContext
 
 @pytest.fixture(scope='module')
 def checkpoint(tmp_path_factory):
-    torch.manual_seed(0)
-    cfg = PolicyConfig(image_height=32, image_width=48, chunk_size=5, hidden_dim=32, num_heads=4, ff_dim=64,
-                       encoder_layers=1, decoder_layers=1, cvae_encoder_layers=1, backbone_base_width=8,
-                       norm_groups=4, backbone_blocks=(1, 1, 1, 1), dropout=0.0)
-    rng = np.random.default_rng(0)
-    norm = Normalizer.fit([rng.normal(size=(50, 4))], [NEUTRAL + 2000 * rng.normal(size=(50, 4))])
-    path = tmp_path_factory.mktemp('ckpt') / 'tiny.pt'
-    save_checkpoint(path, build_act(cfg), norm, extra={'task': 'reach'})
-    return path
+    return tiny_checkpoint(tmp_path_factory.mktemp('ckpt') / 'tiny.pt')
 
 
 def image_msg(rgb: np.ndarray, t: float) -> Image:

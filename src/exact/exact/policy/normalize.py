@@ -15,9 +15,10 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
-import cv2
 import numpy as np
 import torch
+
+from exact.io.images import preprocess_image
 
 #: Smallest standard deviation used for a joint or action dimension [same unit as the data].
 MIN_STD: float = 1e-2
@@ -110,14 +111,9 @@ class Normalizer:
             raise ValueError(f'{where}: {exc}') from exc
 
 
-def prepare_image(image: np.ndarray, height: int, width: int, name: str = 'image') -> np.ndarray:
-    """Check an H x W x 3 uint8 image and resize it to (height, width) with area interpolation (no-op if equal)."""
-    image = np.asarray(image)
-    if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
-        raise ValueError(f'{name}: expected an H x W x 3 uint8 image, got {image.dtype} {image.shape}')
-    if image.shape[:2] == (height, width):
-        return image
-    return cv2.resize(image, (width, height), interpolation=cv2.INTER_AREA)
+#: Check an H x W x 3 uint8 image and resize it to (height, width) with area interpolation (no-op if equal): the
+#: one image preprocessing of ExACT, shared with the camera_preprocessor node (torch-free, in exact.io.images).
+prepare_image = preprocess_image
 
 
 def images_to_tensor(images: np.ndarray | torch.Tensor) -> torch.Tensor:
