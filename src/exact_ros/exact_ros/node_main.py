@@ -15,6 +15,16 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 
+def shutdown_race(exc: BaseException) -> bool:
+    """True for rclpy's error when a signal shut the context down while the executor built its wait set.
+
+    rclpy turns SIGINT/SIGTERM into a context shutdown; if that lands inside ``spin_once`` it surfaces as
+    ``RCLError: failed to initialize wait set: the given context is not valid`` instead of
+    ``ExternalShutdownException``. It is the same clean shutdown.
+    """
+    return type(exc).__name__ == 'RCLError' and not rclpy.ok()
+
+
 def run_node(factory: Callable[[], Node], name: str, args=None, startup_errors: tuple = (ValueError, OSError),
              on_exit: Callable[[Node], None] | None = None) -> int:
     """Build the node with ``factory`` and spin it until shutdown; return the process exit code."""
@@ -29,6 +39,9 @@ def run_node(factory: Callable[[], Node], name: str, args=None, startup_errors: 
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception as exc:  # noqa: BLE001 - see shutdown_race
+        if not shutdown_race(exc):
+            raise
     finally:
         if on_exit is not None:
             on_exit(node)

@@ -29,6 +29,7 @@ from rosgraph_msgs.msg import Clock
 from exact.data.bagio import BagError
 from exact.io.rawbag import TIMINGS, Playback
 from exact_ros.convert import message_class, to_time
+from exact_ros.node_main import shutdown_race
 
 #: (name, default, description with units, dynamic typing: an empty-list default). All read-only.
 PARAMETERS: tuple[tuple[str, object, str, bool], ...] = (
@@ -144,6 +145,9 @@ def main(args=None) -> int:
         rc = node.run(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         log.info(f'stopped: {node.published} messages published')
+    except Exception as exc:  # noqa: BLE001 - a signal during spin_once: see node_main.shutdown_race
+        if not shutdown_race(exc):
+            raise
     finally:
         executor.shutdown()
         node.destroy_node()

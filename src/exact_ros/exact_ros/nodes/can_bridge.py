@@ -35,6 +35,7 @@ from exact.bridge.canlog import LOG_SUFFIXES
 from exact.config import from_dict
 from exact_msgs.msg import BridgeStatus, ValveCommand
 from exact_ros.convert import bridge_status_msg, from_time, valve_msg, valve_values
+from exact_ros.node_main import shutdown_race
 
 SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
 _D = SafetyConfig()
@@ -252,6 +253,9 @@ def main(args=None) -> int:
             rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception as exc:  # noqa: BLE001 - a signal during spin_once: see node_main.shutdown_race
+        if not shutdown_race(exc):
+            raise
     finally:
         node.close_bus('exit')  # the final neutral frame, also after SIGINT/SIGTERM
         node.destroy_node()

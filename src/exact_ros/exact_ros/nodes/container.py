@@ -19,6 +19,8 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 
+from exact_ros.node_main import shutdown_race
+
 
 def load_class(spec: str):
     module, _, name = spec.partition(':')
@@ -54,6 +56,9 @@ def main(args=None) -> int:
             executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception as exc:  # noqa: BLE001 - a signal during spin_once: see node_main.shutdown_race
+        if not shutdown_race(exc):
+            raise
     finally:
         for node in reversed(nodes):
             if hasattr(node, 'close_bus'):
