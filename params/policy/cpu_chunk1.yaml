@@ -1,0 +1,52 @@
+# Chunk-1 baseline of params/policy/cpu.yaml: single-step behaviour cloning (ACT with chunk_size 1), the
+# "chunk 1" row of `exact eval --baselines --baseline-chunk1 RUN`. Identical to cpu.yaml except chunk_size
+# (temporal ensembling of 1-step chunks is the identity).
+# Every field is documented in exact/policy/config.py (PolicyConfig); units in brackets.
+
+# --- inputs and outputs ---
+image_streams: [camera]    # reach; dig_dump and dig_dump_return: [camera, dig, dump]
+image_height: 96           # [px] 480x640 images area-resized to 96x128 (3x4 = 12 tokens per stream)
+image_width: 128           # [px]
+action_mode: valve         # valve [counts] or joint [rad]
+state_dim: 4               # swing, boom, stick, bucket positions [rad]
+action_dim: 4
+chunk_size: 1              # single-step behaviour cloning: the chunk-1 baseline of exact eval --baselines
+
+# --- transformer ---
+hidden_dim: 128
+num_heads: 4
+ff_dim: 512
+encoder_layers: 2
+decoder_layers: 1
+dropout: 0.1
+pre_norm: false
+activation: relu
+
+# --- CVAE and loss ---
+use_vae: true
+cvae_encoder_layers: 2
+latent_dim: 32
+kl_weight: 10.0            # as Table II
+
+# --- backbone: ResNet-18 layout at quarter width (16-32-64-128) ---
+backbone_base_width: 16
+backbone_blocks: [2, 2, 2, 2]
+backbone_norm: group
+norm_groups: 8
+backbone_weights: null
+
+# --- optimisation (AdamW) ---
+lr: 1.0e-4                 # 10x the paper's: far fewer steps
+backbone_lr: null
+weight_decay: 1.0e-4
+batch_size: 16
+training_steps: 3000
+grad_clip_norm: 10.0
+seed: 0
+
+# --- inference ---
+temporal_ensemble_m: 0.01
+temporal_ensemble_mode: ensemble
+device: cpu
+inference_autocast: none   # fp32 is fast enough at this size (see the report's latency table)
+channels_last: false

@@ -1,0 +1,663 @@
+"""Evaluate a trained policy: ``exact eval --checkpoint RUN --data DIR [--baselines] [--json]``.
+
+    exact eval --checkpoint runs/reach --data bags/reach                       # offline + 50 closed-loop episodes
+    exact eval --checkpoint runs/dig_dump --data bags/dig_dump --baselines --baseline-chunk1 runs/dd_c1/checkpoint.pt
+    exact eval --checkpoint runs/reach/best.pt --data bags/reach --episodes 0 --json   # offline protocol only
+
+Two protocols (``exact.policy.eval_protocols``), every row of the comparison on the same data and start states:
+
+- offline, the paper's pretest on the held-out bag (the trainer's split: the checkpoint's recorded
+  ``val_episode``, else the last bag by name; ``--episode`` overrides): joints integrated from the policy's
+  actions by a valve model (Eq. 1 by default, ``--valve-model`` for a fitted one), images replayed. Metrics:
+  action L1 / RMSE per joint against the demonstration, joint-position RMSE of the integrated trajectory, bucket
+  tip error, and the error above 1 Hz (``exact.policy.eval_metrics``).
+- closed loop in the virtual excavator (realistic plant, rendered sensors) from ``--episodes`` (50) start states
+  no training episode started from (seeds 1_000_000 + i): success rate by the scripted operators' criteria, and
+  the spectrum of the valve commands against the demonstrations'.
+
+Rows: ``act`` (the checkpoint as configured); with ``--baselines`` also ACT with temporal ensembling
+(``act``), with ensembling off (``act_no_ensembling``), the chunk-1 behaviour-cloning checkpoint
+(``--baseline-chunk1``, trained with ``params/policy/cpu_chunk1.yaml``) and the proposed change against ACT's
+smoothing of fast valve commands, an execution horizon of a third of the chunk (``default_change``,
+``exact.policy.eval_execution``);
+``--execution SPEC`` adds rows for further executions of the same checkpoint.
+
+Outputs in ``--out`` (default ``RUN/eval``): ``eval_metrics.json``, ``report.html`` (self-contained) and the
+PNGs it shows (``actions_offline.png``, ``joints_offline.png``, ``trajectory_offline.png``,
+``trajectory_closed_loop.png``, ``spectra.png``, ``baselines.png``). ``--json`` prints the metrics to stdout.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from exact.policy.checkpoint import Checkpoint
+    from exact.policy.eval_execution import Execution
+    from exact.policy.eval_protocols import ClosedLoopConfig, ClosedLoopEpisode, OfflineResult
+
+FORMAT = 'exact-eval-1'
+#: Tasks (as ``exact.policy.dataset.TASKS``; repeated so that ``exact --help`` does not import torch).
+TASK_CHOICES: tuple[str, ...] = ('reach', 'dig_dump', 'dig_dump_return')
+#: The change evaluated against plain ACT with ``--baselines``: an execution horizon of this fraction of the chunk
+#: (chunk 30: query every 10 steps = 1 s and ensemble the 3 overlapping chunks; ``exact.policy.eval_execution``).
+DEFAULT_CHANGE_FRACTION = 1 / 3
+#: Valve model of the offline protocol unless ``valve_model`` is given: the paper's Eq. 1.
+DEFAULT_VALVE_MODEL = 'paper_linear'
+METRICS_FILE = 'eval_metrics.json'
+
+
+class EvalError(ValueError):
+    """The checkpoint, the data or the options do not fit together; the message names the file."""
+
+
+@dataclass
+class Row:
+    """One line of the comparison: a checkpoint executed one way.
+
+    Attributes:
+        name: Key in the metrics ('act', 'act_no_ensembling', 'bc_chunk1', 'act_horizon_h10', ...).
+        label: Human-readable name.
+        checkpoint: The loaded checkpoint.
+        execution: How its chunks are executed.
+    """
+
+    name: str
+    label: str
+    checkpoint: Checkpoint
+    execution: Execution
+
+    def runner(self, device: str | None = None) -> Any:
+        """A fresh ``PolicyRunner`` for this row (resizing images of another size, as the dataset does)."""
+        from exact.policy.inference import PolicyRunner
+
+        cfg = self.checkpoint.config
+        ensembler = self.execution.build(cfg.chunk_size, cfg.temporal_ensemble_m, cfg.temporal_ensemble_mode)
+        return PolicyRunner(self.checkpoint.model, self.checkpoint.normalizer, ensembler=ensembler, device=device,
+                            resize=True)
+
+    def describe(self) -> str:
+        cfg = self.checkpoint.config
+        return self.execution.describe(cfg.chunk_size, cfg.temporal_ensemble_m, cfg.temporal_ensemble_mode)
+
+
+# ----------------------------------------------------------------------------------------------------------
+# command line
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``exact eval``."""
+    parser.add_argument('--checkpoint', required=True, metavar='RUN', help='run directory (its checkpoint.pt) or '
+                        'a checkpoint file')
+    parser.add_argument('--data', required=True, nargs='+', metavar='DIR', help='the bags the policy was trained '
+                        'on (the held-out one is evaluated offline)')
+    parser.add_argument('--out', metavar='DIR', help='output directory (default: RUN/eval)')
+    parser.add_argument('--json', action='store_true', help='print the metrics as JSON on stdout')
+    parser.add_argument('--task', choices=TASK_CHOICES, help='task (default: the checkpoint\'s)')
+    parser.add_argument('--episode', metavar='NAME', help='bag for the offline protocol (default: the held-out one)')
+    parser.add_argument('--valve-model', metavar='FILE', help='valve model YAML integrating the offline joints '
+                        '(default: params/plants/paper_linear.yaml, Eq. 1)')
+    parser.add_argument('--episodes', type=int, default=50, help='closed-loop start states per row (0: offline '
+                        'only; default 50)')
+    parser.add_argument('--seed-base', type=int, default=1_000_000, help='closed-loop episode i starts from seed '
+                        'SEED_BASE + i (default 1000000)')
+    parser.add_argument('--baselines', action='store_true', help='add ACT with ensembling off, the change '
+                        '(execution horizon chunk_size / 3) and --baseline-chunk1')
+    parser.add_argument('--baseline-chunk1', metavar='CKPT', help='chunk-1 checkpoint (single-step behaviour '
+                        'cloning) on the same data')
+    parser.add_argument('--execution', nargs='+', default=[], metavar='SPEC', help='extra rows: executions of the '
+                        'checkpoint, e.g. horizon:h=5 ensemble:m=0.1 off (see exact.policy.eval_execution)')
+    parser.add_argument('--plant', default='realistic', help='closed-loop valve model: plant name or YAML '
+                        '(default realistic)')
+    parser.add_argument('--render-resolution', type=_resolution, metavar='HxW', help='closed-loop render size '
+                        '(default: the recorded bags\')')
+    parser.add_argument('--lidar-beams', type=_resolution, metavar='CHANNELSxCOLUMNS', help='closed-loop LiDAR '
+                        'beams (default: the sensors file, as exact generate)')
+    parser.add_argument('--jpeg-quality', type=int, default=90, help='camera JPEG quality as in the bags (0: raw)')
+    parser.add_argument('--max-steps', type=int, help='closed-loop step limit (default: the task\'s MAX_STEPS)')
+    parser.add_argument('--still-s', type=float, default=2.0, help='end an episode once the machine stood still '
+                        'this long after moving [s] (default 2)')
+    parser.add_argument('--no-operator-reference', action='store_true', help='do not run the scripted operator '
+                        'from the same start states')
+    parser.add_argument('--device', help='torch device (default: cpu)')
+    parser.add_argument('--threads', type=int, help='torch CPU threads (default: torch\'s; use 1 when other processes '
+                        'share the cores: oversubscribed threads slow small models down up to 100x)')
+    parser.add_argument('--no-progress', action='store_true', help='no progress bars')
+
+
+def run(args: argparse.Namespace) -> int:
+    """Entry point of ``exact eval``."""
+    from exact.config import ConfigError
+    from exact.data.bagio import BagError
+    from exact.policy.checkpoint import CheckpointError
+
+    try:
+        metrics = evaluate(args.checkpoint, args.data, out_dir=args.out, task=args.task, episode=args.episode,
+                           valve_model=args.valve_model, episodes=args.episodes, seed_base=args.seed_base,
+                           baselines=args.baselines, baseline_chunk1=args.baseline_chunk1,
+                           executions=args.execution, plant=args.plant, render_resolution=args.render_resolution,
+                           lidar_beams=args.lidar_beams, jpeg_quality=args.jpeg_quality, max_steps=args.max_steps,
+                           still_s=args.still_s, operator_reference=not args.no_operator_reference,
+                           device=args.device or 'cpu', threads=args.threads, progress=not args.no_progress)
+    except (BagError, CheckpointError, ConfigError, FileNotFoundError, ValueError) as exc:
+        print(f'exact eval: {exc}', file=sys.stderr)
+        return 1
+    if args.json:
+        print(json.dumps(metrics, indent=2))
+    else:
+        print(format_table(metrics))
+        print(f'wrote {metrics["files"]["report"]} and {metrics["files"]["metrics"]}')
+    return 0
+
+
+def _resolution(text: str) -> tuple[int, int]:
+    try:
+        h, w = (int(v) for v in text.lower().split('x'))
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f'expected HxW, e.g. 480x640, got {text!r}') from exc
+    if h < 1 or w < 1:
+        raise argparse.ArgumentTypeError(f'expected positive sizes, got {text!r}')
+    return h, w
+
+
+# ----------------------------------------------------------------------------------------------------------
+# evaluation
+
+
+def evaluate(checkpoint: str | Path, data: str | Path | Sequence[str | Path], *, out_dir: str | Path | None = None,
+             task: str | None = None, episode: str | None = None, valve_model: str | Path | None = None,
+             episodes: int = 50, seed_base: int = 1_000_000, baselines: bool = False,
+             baseline_chunk1: str | Path | None = None, executions: Sequence[str] = (), plant: str = 'realistic',
+             render_resolution: tuple[int, int] | None = None, lidar_beams: tuple[int, int] | None = None,
+             jpeg_quality: int = 90, max_steps: int | None = None, still_s: float = 2.0,
+             operator_reference: bool = True, device: str = 'cpu', threads: int | None = None,
+             report: bool = True, progress: bool = False) -> dict[str, Any]:
+    """Evaluate a checkpoint on its data by both protocols; write the metrics JSON, figures and report.
+
+    Args:
+        checkpoint: Run directory (``checkpoint.pt`` in it) or checkpoint file.
+        data: Bags / directories of bags the policy was trained on (with the held-out episode).
+        out_dir: Output directory (default: ``eval`` next to the checkpoint).
+        task: Task; default the checkpoint's (``extra['task']``, written by the trainer); must agree with it.
+        episode: Bag (name) for the offline protocol; default the held-out one.
+        valve_model: Valve-model YAML (or plant name) of the offline integration; default Eq. 1.
+        episodes: Closed-loop episodes per row (0: none).
+        seed_base: Seed of closed-loop episode i is ``seed_base + i``.
+        baselines: Add 'act_no_ensembling', ``default_change`` and (with ``baseline_chunk1``) 'bc_chunk1' rows.
+        baseline_chunk1: Chunk-1 checkpoint trained on the same data (its inputs must match).
+        executions: Extra execution specs of the checkpoint (``exact.policy.eval_execution``), one row each.
+        plant, render_resolution, lidar_beams, jpeg_quality, max_steps, still_s: Closed-loop settings
+            (``ClosedLoopConfig``); render_resolution None: the recorded bags' image size.
+        operator_reference: Also run the scripted operator from the same start states (no rendering).
+        device: Torch device of the policies.
+        threads: torch CPU threads (None: leave torch's setting).
+        report: Write the figures and ``report.html``.
+        progress: tqdm bars on stderr.
+
+    Returns:
+        The metrics (also written to ``eval_metrics.json``); see the report for what each means.
+
+    Raises:
+        EvalError: a checkpoint that does not fit the data (streams missing in the bag, other task ...).
+        CheckpointError, BagError: unreadable files.
+    """
+    import numpy as np
+    import torch
+
+    from exact.constants import CONTROL_PERIOD_S
+    from exact.data import bagio, schema
+    from exact.machine.params import load_excavator
+    from exact.policy import dataset as ds
+    from exact.policy.checkpoint import load_checkpoint
+    from exact.policy.eval_execution import Execution, parse_execution
+    from exact.policy.eval_protocols import ClosedLoop, ClosedLoopConfig, offline_protocol
+
+    wall = time.perf_counter()
+    if threads:
+        torch.set_num_threads(int(threads))
+    ckpt_path = resolve_checkpoint(checkpoint)
+    ckpt = load_checkpoint(ckpt_path, device=device)
+    cfg = ckpt.config
+    task = _resolve_task(ckpt, task)
+    expected_mode = ds.TASK_ACTION_MODE[task]
+    if cfg.action_mode != expected_mode:
+        _note(f'{ckpt_path}: action_mode {cfg.action_mode!r} differs from task {task}\'s {expected_mode!r}; '
+              f'evaluating as {cfg.action_mode!r}')
+    out = Path(out_dir) if out_dir is not None else ckpt_path.parent / 'eval'
+    closed_cfg = ClosedLoopConfig(episodes=episodes, seed_base=seed_base, plant=plant,
+                                  render_resolution=render_resolution, lidar_beams=lidar_beams,
+                                  jpeg_quality=jpeg_quality, max_steps=max_steps, still_s=still_s)
+
+    # --- rows --------------------------------------------------------------------------------------------
+    rows = [Row('act', 'ACT', ckpt, Execution('ensemble' if baselines else 'config'))]
+    specs = [parse_execution(s) for s in executions]
+    if baselines:
+        rows.append(Row('act_no_ensembling', 'ACT, ensembling off', ckpt, Execution('off')))
+        specs = [default_change(cfg.chunk_size), *specs]
+    if baseline_chunk1 is not None:
+        c1_path = resolve_checkpoint(baseline_chunk1)
+        wanted = {name: getattr(cfg, name) for name in ('image_streams', 'image_height', 'image_width', 'action_mode',
+                                                        'state_dim', 'action_dim')}
+        c1 = load_checkpoint(c1_path, expected={**wanted, 'chunk_size': 1}, device=device)
+        c1_task = c1.extra.get('task')
+        if c1_task is not None and c1_task != task:
+            raise EvalError(f'{c1_path}: chunk-1 baseline was trained for task {c1_task!r}, not {task!r}')
+        rows.append(Row('bc_chunk1', 'BC, chunk 1', c1, Execution('config')))
+    for spec in specs:
+        spec.build(cfg.chunk_size, cfg.temporal_ensemble_m, cfg.temporal_ensemble_mode)  # checks the horizon
+        name = f'act_{spec.slug}'
+        if name not in {r.name for r in rows}:
+            rows.append(Row(name, f'ACT, {spec.spec}', ckpt, spec))
+
+    # --- data ----------------------------------------------------------------------------------------------
+    bags = bagio.bag_paths(data)
+    held, train_bags, seen = _held_out(bags, ckpt, episode)
+    try:
+        arrays = ds.load_episode_arrays(held, cfg, min_steps=2, task=task)
+    except ds.DatasetError as exc:
+        raise EvalError(f'{ckpt_path}: the policy (task {task}, streams {list(cfg.image_streams)}, action_mode '
+                        f'{cfg.action_mode}) does not fit the data: {exc}') from exc
+    if len(arrays) < 16:
+        raise EvalError(f'{held}: {len(arrays)} steps; the offline protocol needs at least 16 (spectra)')
+    light = bagio.load_episode(held, topics=[schema.JOINT_STATES, schema.VALVE_CMD,
+                                             schema.IMAGE_TOPICS[cfg.image_streams[0]]])
+    machine = load_excavator()
+    model, model_name, dt = None, None, CONTROL_PERIOD_S
+    if cfg.action_mode == 'valve':
+        model, model_name = _valve_model(valve_model)
+        dt = model.dt
+    step = float(np.median(np.diff(light.t)))
+    if abs(step - dt) > 0.2 * dt:
+        raise EvalError(f'{held}: joint states every {step:.3f} s; the protocol integrates at {dt} s steps')
+    recorded_size = tuple(int(v) for v in light.images[cfg.image_streams[0]][0].shape[:2])
+    if closed_cfg.render_resolution is None:
+        closed_cfg = _replace(closed_cfg, render_resolution=recorded_size)
+
+    # --- offline protocol ------------------------------------------------------------------------------
+    from exact.policy import eval_metrics as em
+
+    offline: dict[str, OfflineResult] = {}
+    offline_metrics: dict[str, dict[str, Any]] = {}
+    first_images = {name: arrays.images[0, n] for n, name in enumerate(arrays.streams)}
+    for row in rows:
+        runner = row.runner(device)
+        runner.predict_chunk(arrays.joints[0], first_images)  # warm-up: the first call's set-up is not timed
+        res = offline_protocol(runner, arrays.joints, arrays.actions, arrays.images, arrays.streams,
+                               cfg.action_mode, model, machine, dt)
+        offline[row.name] = res
+        offline_metrics[row.name] = _offline_metrics(res, row.checkpoint.normalizer.action_std, machine, em)
+        if progress:
+            m = offline_metrics[row.name]
+            _note(f'offline {row.name}: action L1 {m["action_l1_normalised"]:.3f} (normalised), joint RMSE '
+                  f'{m["joint_rmse_mean_rad"]:.3f} rad, >1 Hz spectral error {m["hf_spectral_error_mean"]:.3f}')
+
+    # --- closed loop --------------------------------------------------------------------------------------
+    closed: dict[str, list[ClosedLoopEpisode]] = {}
+    closed_metrics: dict[str, dict[str, Any]] = {}
+    closed_info: dict[str, Any] = {'config': _plain(closed_cfg)}
+    demo_valves = [light.valve[np.all(np.isfinite(light.valve), axis=1)]] if light.valve is not None else []
+    if closed_cfg.episodes > 0:
+        train_first, train_valves, train_seeds = _training_starts(train_bags, data)
+        demo_valves = [v for v in train_valves if len(v) >= 16] + demo_valves
+        collide = sorted(set(train_seeds) & {closed_cfg.seed(i) for i in range(closed_cfg.episodes)})
+        if collide:
+            raise EvalError(f'closed loop: seeds {collide[:5]} were used to generate the training data '
+                            f'(generate.json); choose another seed_base')
+        loop = ClosedLoop(task, closed_cfg, cfg.image_streams, cfg.action_mode, (cfg.image_height, cfg.image_width))
+        starts = loop.start_joints()
+        if len(train_first):
+            dist = np.linalg.norm(starts[:, None, :] - train_first[None, :, :], axis=2).min(axis=1)
+        else:
+            dist = np.full(len(starts), math.nan)
+        closed_info['start_states'] = {
+            'seeds': [closed_cfg.seed(0), closed_cfg.seed(closed_cfg.episodes - 1)],
+            'training_seeds_checked': len(train_seeds), 'training_starts_compared': int(len(train_first)),
+            'min_joint_distance_to_training_start_rad': em.nanmean([dist.min()]) if len(dist) else math.nan,
+            'median_joint_distance_to_training_start_rad': float(np.median(dist)) if len(dist) else math.nan}
+        closed_info['render_resolution'] = list(loop.resolution)
+        closed_info['max_steps'] = loop.max_steps
+        for row in rows:
+            runner = row.runner(device)
+            runner.predict_chunk(arrays.joints[0], first_images)  # warm-up, as offline
+            eps = loop.run(runner, progress=progress, desc=f'closed loop {row.name}')
+            closed[row.name] = eps
+            closed_metrics[row.name] = _closed_metrics(eps, demo_valves, em, closed_cfg)
+            if progress:
+                m = closed_metrics[row.name]
+                _note(f'closed loop {row.name}: {m["successes"]}/{m["episodes"]} successes')
+        if operator_reference:
+            refs = [loop.operator_reference(i) for i in range(closed_cfg.episodes)]
+            ok = sum(r['success'] for r in refs)
+            closed_info['operator_reference'] = {
+                'episodes': len(refs), 'successes': ok, 'success_rate': ok / len(refs),
+                'mean_steps': float(np.mean([r['steps'] for r in refs])),
+                'failures': [{'index': r['index'], 'detail': r['detail']} for r in refs if not r['success']]}
+            closed_info['_operator_valves'] = [r['valves'] for r in refs]
+    closed_info['rows'] = closed_metrics
+
+    # --- assemble ----------------------------------------------------------------------------------------
+    from exact.constants import JOINT_NAMES
+
+    unit = 'counts' if cfg.action_mode == 'valve' else 'rad'
+    metrics: dict[str, Any] = {
+        'format': FORMAT, 'task': task, 'checkpoint': str(ckpt_path), 'checkpoint_step': ckpt.step,
+        'checkpoint_revision': ckpt.revision, 'data': [str(b) for b in bags], 'held_out_episode': held.name,
+        'held_out_seen_in_training': seen, 'train_episodes': [b.name for b in train_bags],
+        'image_streams': list(cfg.image_streams), 'image_size': [cfg.image_height, cfg.image_width],
+        'recorded_image_size': list(recorded_size), 'action_mode': cfg.action_mode, 'action_unit': unit,
+        'joints': list(JOINT_NAMES), 'chunk_size': cfg.chunk_size, 'dt_s': dt,
+        'valve_model': model_name, 'hf_cutoff_hz': em.HF_CUTOFF_HZ,
+        'rows': [{'name': r.name, 'label': r.label, 'checkpoint': str(r.checkpoint.path), 'execution': r.execution.spec,
+                  'description': r.describe(), 'chunk_size': r.checkpoint.config.chunk_size} for r in rows],
+        'offline': offline_metrics,
+        'closed_loop': {k: v for k, v in closed_info.items() if not k.startswith('_')},
+    }
+    metrics['table'] = _table(metrics)
+    metrics['hf_change'] = _hf_change(metrics)
+    out.mkdir(parents=True, exist_ok=True)
+    files = {'metrics': str(out / METRICS_FILE)}
+    if report:
+        from exact.policy import eval_report
+
+        files.update(eval_report.write_all(out, metrics, offline, closed, demo_valves,
+                                           closed_info.get('_operator_valves'), machine))
+    metrics['files'] = files
+    metrics['wall_time_s'] = time.perf_counter() - wall
+    metrics = json_safe(metrics)
+    (out / METRICS_FILE).write_text(json.dumps(metrics, indent=2) + '\n')
+    if report:
+        from exact.policy import eval_report
+
+        eval_report.write_html(out / 'report.html', metrics, out)
+    return metrics
+
+
+def default_change(chunk_size: int) -> Execution:
+    """The execution ``--baselines`` compares with plain ACT: horizon round(chunk_size * DEFAULT_CHANGE_FRACTION),
+    at least 2 (1 would be ACT itself) and at most chunk_size."""
+    from exact.policy.eval_execution import Execution
+
+    return Execution('horizon', horizon=min(chunk_size, max(2, round(chunk_size * DEFAULT_CHANGE_FRACTION))))
+
+
+def resolve_checkpoint(path: str | Path) -> Path:
+    """A run directory -> its ``checkpoint.pt`` (the final weights; ``best.pt`` was selected on the very episode
+    the offline protocol replays); a file is returned as it is."""
+    p = Path(path)
+    if p.is_dir():
+        for name in ('checkpoint.pt', 'best.pt'):
+            if (p / name).is_file():
+                return p / name
+        raise EvalError(f'{p}: no checkpoint.pt or best.pt in this run directory')
+    if not p.exists():
+        raise EvalError(f'{p}: no such checkpoint or run directory')
+    return p
+
+
+def _resolve_task(ckpt: Checkpoint, task: str | None) -> str:
+    have = ckpt.extra.get('task')
+    if task is None and have is None:
+        raise EvalError(f'{ckpt.path}: the checkpoint records no task (not written by exact train?); give --task')
+    if task is not None and have is not None and task != have:
+        raise EvalError(f'{ckpt.path}: checkpoint was trained for task {have!r}, not {task!r}')
+    task = task or have
+    if task not in TASK_CHOICES:
+        raise EvalError(f'{ckpt.path}: unknown task {task!r}; known: {list(TASK_CHOICES)}')
+    return task
+
+
+def _held_out(bags: list[Path], ckpt: Checkpoint, episode: str | None) -> tuple[Path, list[Path], bool]:
+    """(offline bag, training bags, whether the offline bag was among the checkpoint's training episodes)."""
+    from exact.policy.dataset import split_episodes
+
+    names = [b.name for b in bags]
+    trained = list(ckpt.extra.get('train_episodes') or [])
+    if episode is None and ckpt.extra.get('val_episode') in names:
+        episode = ckpt.extra['val_episode']
+    elif episode is None and ckpt.extra.get('val_episode') is not None:
+        _note(f'{ckpt.path}: held-out episode {ckpt.extra["val_episode"]!r} is not in the data; using the '
+              'trainer\'s rule (the last bag by name)')
+    if len(bags) == 1:
+        if episode is not None and Path(episode).name != bags[0].name:
+            raise EvalError(f'episode: no bag named {episode!r}; episodes: {names}')
+        held, train = bags[0], []
+    else:
+        train, held = split_episodes(bags, episode)
+    seen = held.name in trained
+    if seen:
+        _note(f'{held.name}: this episode was used for TRAINING {ckpt.path}; the offline numbers are not a test')
+    if trained:
+        train = [b for b in bags if b.name in trained]
+    return held, train, seen
+
+
+def _valve_model(spec: str | Path | None) -> tuple[Any, str]:
+    from exact.hydraulics import load_model, plant_path
+
+    spec = DEFAULT_VALVE_MODEL if spec is None else spec
+    p = Path(spec)
+    path = p if p.is_file() else plant_path(str(spec))
+    return load_model(path), str(path)
+
+
+def _training_starts(train_bags: list[Path], data: Any) -> tuple[Any, list[Any], list[int]]:
+    """First joints (n, 4) and valve sequences of the training bags, and the seeds in the data's generate.json."""
+    import numpy as np
+
+    from exact.config import ConfigError
+    from exact.data import bagio, schema
+
+    first, valves = [], []
+    for bag in train_bags:
+        ep = bagio.load_episode(bag, topics=[schema.JOINT_STATES, schema.VALVE_CMD])
+        first.append(ep.joints[0])
+        if ep.valve is not None:
+            valves.append(ep.valve[np.all(np.isfinite(ep.valve), axis=1)])
+    seeds: list[int] = []
+    dirs = {b.parent for b in train_bags}
+    for item in [data] if isinstance(data, (str, Path)) else list(data):
+        if Path(item).is_dir():
+            dirs.add(Path(item))
+    for d in sorted(dirs):
+        meta = d / 'generate.json'
+        if meta.is_file():
+            try:
+                seeds += [int(e['seed']) for e in json.loads(meta.read_text()).get('episodes', [])]
+            except (ValueError, KeyError, TypeError) as exc:
+                raise ConfigError(f'{meta}: cannot read the episode seeds: {exc}') from exc
+    return np.array(first).reshape(-1, 4), valves, seeds
+
+
+def _offline_metrics(res: OfflineResult, scale: Any, machine: Any, em: Any) -> dict[str, Any]:
+    import numpy as np
+
+    from exact.machine import kinematics
+
+    sig = em.signal_metrics(res.actions, res.demo_actions, scale)
+    joint_rmse = np.sqrt(np.mean((res.joints - res.demo_joints) ** 2, axis=0))
+    ref_rmse = np.sqrt(np.mean((res.reference_joints - res.demo_joints) ** 2, axis=0))
+    tip = kinematics.bucket_tip(machine, res.joints)
+    tip_demo = kinematics.bucket_tip(machine, res.demo_joints)
+    tip_err = np.linalg.norm(tip - tip_demo, axis=1)
+    step = em.percentiles_ms(res.step_s)
+    return {
+        'steps': int(len(res.t)), 'queries': int(res.queried.sum()),
+        'action_l1': _per_joint(sig['l1']), 'action_rmse': _per_joint(sig['rmse']),
+        'action_l1_normalised': sig['l1_normalised'],
+        'joint_rmse_rad': _per_joint(joint_rmse), 'joint_rmse_mean_rad': float(joint_rmse.mean()),
+        'reference_joint_rmse_rad': _per_joint(ref_rmse), 'reference_joint_rmse_mean_rad': float(ref_rmse.mean()),
+        'tip_error_mean_m': float(tip_err.mean()), 'tip_error_final_m': float(tip_err[-1]),
+        'hf_spectral_error': _per_joint(sig['hf_spectral_error']),
+        'hf_spectral_error_mean': em.nanmean(sig['hf_spectral_error']),
+        'hf_power_ratio': _per_joint(sig['hf_power_ratio']),
+        'hf_tracking_error': _per_joint(sig['hf_tracking_error']),
+        'hf_tracking_error_mean': em.nanmean(sig['hf_tracking_error']),
+        'hf_rmse': _per_joint(sig['hf_rmse']), 'demo_hf_rms': _per_joint(sig['demo_hf_rms']),
+        'pred_hf_rms': _per_joint(sig['pred_hf_rms']),
+        'policy_step': {**step, 'period_ratio_p99': step['p99_ms'] / 100.0},
+    }
+
+
+def _closed_metrics(eps: list[ClosedLoopEpisode], demo_valves: list[Any], em: Any,
+                    cfg: ClosedLoopConfig) -> dict[str, Any]:
+    import numpy as np
+
+    n = len(eps)
+    ok = sum(e.success for e in eps)
+    lo, hi = em.wilson_interval(ok, n)
+    out: dict[str, Any] = {
+        'episodes': n, 'successes': ok, 'success_rate': ok / n if n else math.nan, 'success_ci95': [lo, hi],
+        'mean_steps': float(np.mean([e.steps for e in eps])),
+        'reasons': {r: sum(e.reason == r for e in eps) for r in ('still', 'step_limit')},
+        'tip_error_mean_m': em.nanmean([e.tip_error for e in eps]),
+        'dumped_mean_m3': float(np.mean([e.dumped for e in eps])),
+    }
+    long_eps = [e.valves for e in eps if len(e.valves) >= 16]
+    if long_eps and demo_valves:
+        seg = min(em.WELCH_SEGMENT, min(len(v) for v in long_eps + demo_valves))
+        freqs, p_pol = em.mean_psd(long_eps, segment=seg)
+        _, p_demo = em.mean_psd(demo_valves, segment=seg)
+        pm = em.psd_metrics(freqs, p_pol, p_demo)
+        per_ep = [em.nanmean(em.psd_metrics(freqs, em.psd(v, segment=seg)[1], p_demo)['hf_spectral_error'])
+                  for v in long_eps]
+        out.update({'valve_hf_spectral_error': _per_joint(pm['hf_spectral_error']),
+                    'valve_hf_spectral_error_mean': em.nanmean(pm['hf_spectral_error']),
+                    'valve_hf_power_ratio': _per_joint(pm['hf_power_ratio']),
+                    'episode_valve_hf_spectral_error_mean': em.nanmean(per_ep),
+                    'episode_valve_hf_spectral_error_sem': float(np.std(per_ep) / math.sqrt(len(per_ep)))
+                    if len(per_ep) > 1 else math.nan})
+    step = em.percentiles_ms(np.concatenate([e.step_s for e in eps]) if eps else [])
+    out['policy_step'] = {**step, 'period_ratio_p99': step['p99_ms'] / 100.0}
+    out['episodes_detail'] = [e.summary() for e in eps]
+    return out
+
+
+def _table(metrics: dict[str, Any]) -> list[dict[str, Any]]:
+    """One record per row: the headline numbers of both protocols."""
+    table = []
+    for row in metrics['rows']:
+        off = metrics['offline'][row['name']]
+        cl = metrics['closed_loop']['rows'].get(row['name'], {})
+        table.append({
+            'name': row['name'], 'label': row['label'], 'execution': row['description'],
+            'action_l1_normalised': off['action_l1_normalised'], 'joint_rmse_mean_rad': off['joint_rmse_mean_rad'],
+            'tip_error_mean_m': off['tip_error_mean_m'], 'hf_tracking_error_mean': off['hf_tracking_error_mean'],
+            'hf_spectral_error_mean': off['hf_spectral_error_mean'],
+            'success_rate': cl.get('success_rate'), 'successes': cl.get('successes'), 'episodes': cl.get('episodes'),
+            'success_ci95': cl.get('success_ci95'),
+            'closed_valve_hf_spectral_error_mean': cl.get('valve_hf_spectral_error_mean'),
+            'step_p50_ms': off['policy_step']['p50_ms'], 'step_p99_ms': off['policy_step']['p99_ms'],
+        })
+    return table
+
+
+def _hf_change(metrics: dict[str, Any]) -> dict[str, Any]:
+    """Every other row against plain ACT ('act'): the > 1 Hz errors side by side, and their relative change
+    (value / ACT's - 1; negative = lower error than ACT)."""
+    base_off = metrics['offline']['act']
+    base_cl = metrics['closed_loop']['rows'].get('act', {})
+    out: dict[str, Any] = {'baseline': 'act', 'rows': {}}
+    for row in metrics['rows']:
+        if row['name'] == 'act':
+            continue
+        off = metrics['offline'][row['name']]
+        cl = metrics['closed_loop']['rows'].get(row['name'], {})
+        entry: dict[str, Any] = {}
+        for key in ('hf_spectral_error', 'hf_tracking_error'):
+            value, base = off[f'{key}_mean'], base_off[f'{key}_mean']
+            entry.update({f'offline_{key}': value, f'act_offline_{key}': base,
+                          f'offline_{key}_change': _rel(value, base)})
+        value, base = cl.get('valve_hf_spectral_error_mean'), base_cl.get('valve_hf_spectral_error_mean')
+        if value is not None and base is not None:
+            entry.update({'closed_valve_hf_spectral_error': value, 'act_closed_valve_hf_spectral_error': base,
+                          'closed_valve_hf_spectral_error_change': _rel(value, base)})
+        out['rows'][row['name']] = entry
+    return out
+
+
+def format_table(metrics: dict[str, Any]) -> str:
+    """The comparison as a text table (what ``exact eval`` prints)."""
+    head = (f'{"row":<24}{"L1 (norm)":>10}{"joint RMSE":>11}{">1Hz spec":>10}{">1Hz track":>11}{"success":>9}'
+            f'{"CL >1Hz spec":>13}{"step p50/p99 [ms]":>19}')
+    lines = [f'{metrics["task"]}: {metrics["checkpoint"]} on {metrics["held_out_episode"]} (offline) and '
+             f'{metrics["closed_loop"]["config"]["episodes"]} start states (closed loop)', head]
+    for r in metrics['table']:
+        ok = '-' if r['success_rate'] is None else f'{r["successes"]}/{r["episodes"]}'
+        lines.append(f'{r["name"]:<24}{_fmt(r["action_l1_normalised"]):>10}{_fmt(r["joint_rmse_mean_rad"]):>11}'
+                     f'{_fmt(r["hf_spectral_error_mean"]):>10}{_fmt(r["hf_tracking_error_mean"]):>11}{ok:>9}'
+                     f'{_fmt(r["closed_valve_hf_spectral_error_mean"]):>13}'
+                     f'{_fmt(r["step_p50_ms"], 1):>10}/{_fmt(r["step_p99_ms"], 1):<8}')
+    ref = metrics['closed_loop'].get('operator_reference')
+    if ref:
+        ok = f'{ref["successes"]}/{ref["episodes"]}'
+        lines.append(f'{"scripted operator":<24}{"":>42}{ok:>9}')
+    return '\n'.join(lines)
+
+
+# ----------------------------------------------------------------------------------------------------------
+# helpers
+
+
+def _per_joint(values: Any) -> dict[str, float]:
+    from exact.constants import JOINT_NAMES
+
+    return {name: float(v) for name, v in zip(JOINT_NAMES, list(values))}
+
+
+def _rel(value: float | None, base: float | None) -> float:
+    if value is None or base is None or not math.isfinite(value) or not math.isfinite(base) or base == 0:
+        return math.nan
+    return value / base - 1.0
+
+
+def _fmt(value: Any, digits: int = 3) -> str:
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return '-'
+    return f'{value:.{digits}f}'
+
+
+def _plain(obj: Any) -> dict[str, Any]:
+    import dataclasses
+
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(obj).items()}
+
+
+def _replace(obj: Any, **changes: Any) -> Any:
+    import dataclasses
+
+    return dataclasses.replace(obj, **changes)
+
+
+def _note(text: str) -> None:
+    print(f'exact eval: {text}', file=sys.stderr)
+
+
+def json_safe(value: Any) -> Any:
+    """Plain JSON data: NaN/inf -> None, numpy scalars and arrays -> numbers and lists, tuples -> lists."""
+    import numpy as np
+
+    if isinstance(value, dict):
+        return {str(k): json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return json_safe(value.tolist())
+    if isinstance(value, (np.bool_, bool)):
+        return bool(value)
+    if isinstance(value, (np.integer, int)):
+        return int(value)
+    if isinstance(value, (np.floating, float)):
+        return float(value) if math.isfinite(float(value)) else None
+    return value
+
+
+__all__ = ['DEFAULT_CHANGE_FRACTION', 'EvalError', 'Row', 'add_arguments', 'default_change', 'evaluate',
+           'format_table', 'json_safe', 'resolve_checkpoint', 'run']
