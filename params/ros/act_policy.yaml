@@ -10,6 +10,7 @@ act_policy:
     max_age_images: 0.15              # [s] older images -> hold action
     guard_rate_hz: 50.0               # [Hz] input-age checks between steps: a dropout -> hold action at once
     threads: 1                        # torch CPU threads
+    trigger: timer                    # timer (every 1/rate_hz) | joints (one step per joint state + its images)
     joints_topic: /excavator/joint_states
     camera_topic: /camera/front/preprocessed
     camera_compressed: false

@@ -39,6 +39,8 @@ PARAMETERS: tuple[tuple[str, object, str, bool], ...] = (
     ('max_age_images', 0.15, 'images older than this -> hold action [s]', True),
     ('guard_rate_hz', 50.0, 'input-age checks between control steps: a dropout -> hold action at once [Hz]', True),
     ('threads', 1, 'torch CPU threads for inference (1 avoids oversubscribing the cores) [count]', True),
+    ('trigger', 'timer', "'timer': a step every 1/rate_hz; 'joints': one step per joint state, once every image "
+     'stamped at or after it has arrived (lockstep with a simulator, lower latency)', True),
     ('joints_topic', '/excavator/joint_states', 'measured joints (JointState)', True),
     ('camera_topic', '/camera/front/preprocessed', 'front camera image (Image or CompressedImage)', True),
     ('camera_compressed', False, 'camera_topic carries CompressedImage', True),
@@ -58,6 +60,9 @@ class ActPolicy(Node):
         p = {name: self.get_parameter(name).value for name, *_ in PARAMETERS}
         if not p['checkpoint']:
             raise ValueError('parameter checkpoint: give the policy checkpoint file')
+        if p['trigger'] not in ('timer', 'joints'):
+            raise ValueError(f"parameter trigger: {p['trigger']!r} is not 'timer' or 'joints'")
+        self.trigger = p['trigger']
         for name in ('rate_hz', 'guard_rate_hz'):
             if not 0 < p[name] <= 1000:
                 raise ValueError(f'parameter {name}: {p[name]} must lie in (0, 1000] [Hz]')
@@ -94,8 +99,11 @@ class ActPolicy(Node):
         self._chunk_pub = self.create_publisher(ActionChunk, p['chunk_topic'], 10)
         self._status_pub = self.create_publisher(DiagnosticStatus, '~/status', 10)
         self._was_fresh = False
-        self.create_timer(self.period, self._on_control)
-        self.create_timer(1.0 / p['guard_rate_hz'], self._on_guard)
+        self._pending: float | None = None  # trigger 'joints': stamp of the joint state waiting for its images
+        self._image_stamps: dict[str, float] = {}
+        if self.trigger == 'timer':
+            self.create_timer(self.period, self._on_control)
+            self.create_timer(1.0 / p['guard_rate_hz'], self._on_guard)
         self.create_timer(1.0, self._on_status)
         self.get_logger().info(f"{p['checkpoint']}: {self.mode} actions from {list(self.streams)} + joints, "
                                f"chunk {cfg.chunk_size}, ensemble {self.runner.ensembler.mode}, {p['rate_hz']} Hz")
@@ -110,6 +118,9 @@ class ActPolicy(Node):
             self.get_logger().error(f'joint states refused: {exc}', throttle_duration_sec=1.0)
             return
         self.guard.update('joints', from_time(msg.header.stamp))
+        if self.trigger == 'joints':
+            self._pending = from_time(msg.header.stamp)
+            self._try_step()
 
     def _image_cb(self, stream: str):
         def callback(msg) -> None:
@@ -119,7 +130,17 @@ class ActPolicy(Node):
                 self.get_logger().error(f'{stream} image refused: {exc}', throttle_duration_sec=1.0)
                 return
             self.guard.update(stream, from_time(msg.header.stamp))
+            self._image_stamps[stream] = from_time(msg.header.stamp)
+            self._try_step()
         return callback
+
+    def _try_step(self) -> None:
+        """trigger 'joints': step once the images of the pending joint state (same or later stamp) are all in."""
+        if self._pending is None:
+            return
+        if all(self._image_stamps.get(s, -float('inf')) >= self._pending for s in self.streams):
+            self._pending = None
+            self._on_control()
 
     def _on_guard(self) -> None:
         """Between control steps: the moment an input goes stale, send the hold action (do not wait a period)."""
