@@ -59,6 +59,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--checkpoint', default=None)
     ap.add_argument('--steps', type=int, default=200)
+    ap.add_argument('--trigger', choices=('timer', 'joints'), default='timer',
+                    help="act_policy's trigger: its own 10 Hz timer (default) or each joint state")
     args = ap.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix='exact-bench-'))
     ckpt = Path(args.checkpoint) if args.checkpoint else cpu_checkpoint(tmp / 'cpu.pt')
@@ -71,7 +73,8 @@ def main() -> None:
         Parameter('auto_arm', value=True), Parameter('slew_rate', value=[1e7] * 4),
         Parameter('envelope_min', value=[0] * 4), Parameter('envelope_max', value=[16380] * 4)])
     policy = ActPolicy(context=ctx, parameter_overrides=[Parameter('checkpoint', value=str(ckpt)),
-                                                          Parameter('rate_hz', value=10.0)])
+                                                          Parameter('rate_hz', value=10.0),
+                                                          Parameter('trigger', value=args.trigger)])
     sensors = rclpy.create_node('bench_sensors', context=ctx)
     for n in (bridge, policy, sensors):
         ex.add_node(n)
@@ -126,7 +129,8 @@ def main() -> None:
     lat = np.asarray(latencies) * 1e3
     dds = np.asarray(dds_part) * 1e3
     pol = np.asarray(policy.step_times) * 1e3
-    print(f'checkpoint {ckpt} ({cfg.image_height}x{cfg.image_width}, streams {list(cfg.image_streams)}), '
+    print(f'trigger {args.trigger}, checkpoint {ckpt} ({cfg.image_height}x{cfg.image_width}, '
+          f'streams {list(cfg.image_streams)}), '
           f'{args.steps} joint states at 10 Hz, {len(lat)} matched CAN frames')
     print(f'joint state -> CAN frame: p50 {np.percentile(lat, 50):.1f} ms, p99 {np.percentile(lat, 99):.1f} ms '
           f'= {np.percentile(lat, 50) / 100:.2f} / {np.percentile(lat, 99) / 100:.2f} of the 100 ms control period')
