@@ -88,14 +88,7 @@ class TemporalEnsembler:
             self._sum += w[:, None] * chunk
             self._wsum += w
             self._count += 1
-            action = self._sum[0] / self._wsum[0]
-            # shift the window by one step: step t is done, step t + K enters empty
-            self._sum = np.roll(self._sum, -1, axis=0)
-            self._sum[-1] = 0.0
-            self._wsum = np.roll(self._wsum, -1)
-            self._wsum[-1] = 0.0
-            self._count = np.roll(self._count, -1)
-            self._count[-1] = 0
+            action, self._sum, self._wsum, self._count = advance_window(self._sum, self._wsum, self._count)
         self.step += 1
         return action
 
@@ -111,3 +104,21 @@ class TemporalEnsembler:
         if not np.all(np.isfinite(chunk)):
             raise ValueError(f'update: non-finite values in the chunk at step {self.step}')
         return chunk
+
+
+def advance_window(total: np.ndarray, wsum: np.ndarray, count: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The weighted mean for the current step, and the window shifted by one step (the new last step empty).
+
+    ``total`` (K, dim) holds the weighted sum of the predictions for steps t .. t+K-1, ``wsum`` (K,) their weights
+    and ``count`` (K,) how many predictions each step holds.
+    """
+    action = total[0] / wsum[0]
+    total = np.roll(total, -1, axis=0)
+    total[-1] = 0.0
+    wsum = np.roll(wsum, -1)
+    wsum[-1] = 0.0
+    count = np.roll(count, -1)
+    count[-1] = 0
+    return action, total, wsum, count
+

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from exact.policy.ensemble import TemporalEnsembler
+from exact.policy.ensemble import TemporalEnsembler, advance_window
 
 #: Execution kinds a spec may name.
 KINDS: tuple[str, ...] = ('config', 'ensemble', 'off', 'horizon')
@@ -97,13 +97,7 @@ class HorizonEnsembler:
         elif chunk is not None:
             raise ValueError(f'update: no chunk expected at step {self.step} (the next query is due at step '
                              f'{self.step + self.horizon - self.step % self.horizon})')
-        action = self._sum[0] / self._wsum[0]
-        self._sum = np.roll(self._sum, -1, axis=0)
-        self._sum[-1] = 0.0
-        self._wsum = np.roll(self._wsum, -1)
-        self._wsum[-1] = 0.0
-        self._count = np.roll(self._count, -1)
-        self._count[-1] = 0
+        action, self._sum, self._wsum, self._count = advance_window(self._sum, self._wsum, self._count)
         self.step += 1
         return action
 
