@@ -21,3 +21,4 @@ processes:
   - name: policy
     executable: act_policy
     params: [params/ros/act_policy.yaml]
+    args: {trigger: joints}           # one step per joint state: ~15 ms instead of waiting for a 10 Hz tick

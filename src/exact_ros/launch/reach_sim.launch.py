@@ -35,5 +35,5 @@ def generate_launch_description() -> LaunchDescription:
         Node(package='exact_ros', executable='camera_preprocessor', output='screen',
              parameters=[p('camera_preprocessor.yaml'), {'height': 96, 'width': 128}]),
         Node(package='exact_ros', executable='act_policy', output='screen',
-             parameters=[p('act_policy.yaml'), {'checkpoint': ckpt}]),
+             parameters=[p('act_policy.yaml'), {'checkpoint': ckpt, 'trigger': 'joints'}]),
     ])

@@ -103,7 +103,8 @@ class ActPolicy(Node):
         self._image_stamps: dict[str, float] = {}
         if self.trigger == 'timer':
             self.create_timer(self.period, self._on_control)
-            self.create_timer(1.0 / p['guard_rate_hz'], self._on_guard)
+        # in both modes: the moment an input goes stale, the hold action (a silent policy is caught too)
+        self.create_timer(1.0 / p['guard_rate_hz'], self._on_guard)
         self.create_timer(1.0, self._on_status)
         self.get_logger().info(f"{p['checkpoint']}: {self.mode} actions from {list(self.streams)} + joints, "
                                f"chunk {cfg.chunk_size}, ensemble {self.runner.ensembler.mode}, {p['rate_hz']} Hz")
