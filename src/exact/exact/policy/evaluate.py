@@ -159,13 +159,10 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _resolution(text: str) -> tuple[int, int]:
-    try:
-        h, w = (int(v) for v in text.lower().split('x'))
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(f'expected HxW, e.g. 480x640, got {text!r}') from exc
-    if h < 1 or w < 1:
-        raise argparse.ArgumentTypeError(f'expected positive sizes, got {text!r}')
-    return h, w
+    """'HxW' -> (H, W): the generator's parser (one place for it)."""
+    from exact.sim.generate import parse_resolution
+
+    return parse_resolution(text)
 
 
 # ----------------------------------------------------------------------------------------------------------
