@@ -1,6 +1,9 @@
 # Small ACT policy for two CPU cores: trains a reach policy (8 episodes x ~180 steps) in minutes.
 # Same structure as paper.yaml (Table II's KL weight and chunk kept), smaller images, widths and depths.
 # Every field is documented in exact/policy/config.py (PolicyConfig); units in brackets.
+# Two data decisions beyond the paper (both off in paper.yaml): valve actions are learned as the effective lever
+# past the valves' dead zones, and the operator's pauses are left out of training (see the README's policy
+# section for what each does to closed-loop success).
 
 # --- inputs and outputs ---
 image_streams: [camera]    # reach; dig_dump and dig_dump_return: [camera, dig, dump]
@@ -10,6 +13,8 @@ action_mode: valve         # valve [counts] or joint [rad]
 state_dim: 4               # swing, boom, stick, bucket positions [rad]
 action_dim: 4
 chunk_size: 30             # as Table II
+valve_dead_zone: [0.22, 0.15, 0.18, 0.20]  # realistic plant: ValveMap.probe onsets (exact/policy/normalize.py); joint tasks drop it
+drop_pauses: true          # train without the operator's pauses (exact/policy/config.py)
 
 # --- transformer ---
 hidden_dim: 128

@@ -11,6 +11,8 @@ action_mode: valve         # valve [counts] or joint [rad]
 state_dim: 4               # swing, boom, stick, bucket positions [rad]
 action_dim: 4
 chunk_size: 1              # single-step behaviour cloning: the chunk-1 baseline of exact eval --baselines
+valve_dead_zone: [0.22, 0.15, 0.18, 0.20]  # realistic plant: ValveMap.probe onsets (exact/policy/normalize.py); joint tasks drop it
+drop_pauses: true          # train without the operator's pauses (exact/policy/config.py)
 
 # --- transformer ---
 hidden_dim: 128

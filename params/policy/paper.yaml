@@ -12,6 +12,8 @@ action_mode: valve         # valve: actions are valve commands [counts] (reach, 
 state_dim: 4               # swing, boom, stick, bucket positions [rad]
 action_dim: 4              # one action per joint
 chunk_size: 30             # Table II: 30 steps = 3 s at 10 Hz
+valve_dead_zone: null      # null: raw valve counts, as the paper
+drop_pauses: false          # true: train without the operator's pauses (exact/policy/config.py)
 
 # --- transformer (ACT sizes) ---
 hidden_dim: 512            # token width

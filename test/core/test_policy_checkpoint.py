@@ -223,3 +223,70 @@ def test_runner_bf16_channels_last_is_close_to_fp32():
     assert fast.dtype == np.float64 and fast.shape == (K, 4)
     assert np.abs(fast - ref).max() < 0.1 * max(1.0, np.abs(ref).max())
     assert model.backbone.channels_last
+
+
+# --- dead-zone-compensated valve actions ---------------------------------------------------------------------
+
+DZ = np.array([0.22, 0.14, 0.18, 0.2])
+
+
+def test_effective_lever_round_trip_and_dead_zone():
+    from exact.policy.normalize import MIN_EFFECTIVE, effective_lever, valve_counts
+
+    lever = np.array([[0.0, 0.1, -0.1, 0.19], [0.3, -0.5, 1.0, -1.0], [0.25, -0.15, 0.9, -0.21]])
+    counts = 8190 + 8190 * lever
+    u = effective_lever(counts, DZ)
+    assert np.all(np.abs(u) <= 1.0)
+    np.testing.assert_array_equal(u[0], 0.0)  # inside the dead zone: no motion
+    np.testing.assert_allclose(u[1], [(0.3 - 0.22) / 0.78, -(0.5 - 0.14) / 0.86, 1.0, -1.0])
+    outside = np.abs(u) >= MIN_EFFECTIVE
+    np.testing.assert_allclose(valve_counts(u, DZ)[outside], counts[outside])  # the inverse outside the dead zone
+    np.testing.assert_array_equal(valve_counts(u, DZ)[~outside], 8190.0)
+    # a small effective lever is commanded just past the dead zone, never inside it
+    small = valve_counts(np.full(4, 0.05), DZ)
+    assert np.all((small - 8190) / 8190 > DZ)
+    assert np.all(valve_counts(np.full(4, MIN_EFFECTIVE / 2), DZ) == 8190.0)
+    assert np.all(valve_counts(np.full(4, 5.0), DZ) == 16380.0) and np.all(valve_counts(-np.ones(4) * 9, DZ) == 0)
+
+
+def test_normalizer_with_dead_zone_round_trip_and_errors():
+    rng = np.random.default_rng(3)
+    actions = 8190 + 8190 * rng.uniform(-1, 1, size=(300, 4))
+    norm = Normalizer.fit(rng.normal(size=(300, 4)), actions, DZ)
+    assert np.all(np.abs(norm.action_mean) < 1) and np.all(norm.action_std < 1)  # statistics of the lever
+    y = norm.normalize_action(actions)
+    from exact.policy.normalize import effective_lever
+
+    moving = np.abs(effective_lever(actions, DZ)) >= 0.01
+    np.testing.assert_allclose(norm.unnormalize_action(y)[moving], actions[moving], rtol=1e-9)
+    again = Normalizer.from_dict(norm.to_dict())
+    np.testing.assert_array_equal(again.action_dead_zone, DZ)
+    assert 'action_dead_zone' not in fitted_normalizer().to_dict()
+    with pytest.raises(ValueError, match='action_dead_zone'):
+        Normalizer(norm.state_mean, norm.state_std, norm.action_mean, norm.action_std, np.array([0.2, 1.0, 0, 0]))
+    with pytest.raises(ValueError, match='valve_dead_zone'):
+        small_config(action_mode='joint', valve_dead_zone=(0.1, 0.1, 0.1, 0.1))
+    with pytest.raises(ValueError, match='valve_dead_zone'):
+        small_config(valve_dead_zone=(0.1, 0.1))
+
+
+def test_runner_averages_in_the_effective_lever():
+    """Two overlapping chunks, 'still' and 'just past the dead zone': the ensemble moves the joint slowly, where
+    an average of raw counts would sit inside the dead zone."""
+    from exact.policy.normalize import effective_lever
+
+    cfg = small_config(chunk_size=2, temporal_ensemble_m=0.0, valve_dead_zone=tuple(DZ))
+    norm = Normalizer(np.zeros(4), np.ones(4), np.zeros(4), np.ones(4), DZ)
+    model = build_act(cfg)
+    with torch.no_grad():  # the model's output is its head's bias: set it per query
+        model.action_head.weight.zero_()
+        model.action_head.bias.zero_()
+    runner = PolicyRunner(model, norm)
+    obs = observations(cfg, 2)
+    runner.step(*next(obs))
+    with torch.no_grad():
+        model.action_head.bias.fill_(0.2)
+    out = runner.step(*next(obs))
+    np.testing.assert_allclose(effective_lever(out.action, DZ), 0.1)  # mean of 0 and 0.2 in the lever space
+    assert np.all((out.action - 8190) / 8190 > DZ)
+    np.testing.assert_allclose(effective_lever(out.chunk, DZ), 0.2)

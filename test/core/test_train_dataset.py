@@ -201,3 +201,58 @@ def test_too_few_steps(tmp_path):
                                              r'the 6 needed'):
         D.load_episode_arrays(tmp_path / 'short', tiny_config())
     assert len(D.load_episode_arrays(tmp_path / 'short', tiny_config(), min_steps=2)) == 4
+
+
+def test_pause_steps_finds_released_levers_on_a_still_machine():
+    n = 40
+    q = np.zeros((n, 4))
+    q[8:20, 0] = np.linspace(0, 1.1, 12)  # moving between the pauses
+    q[20:, 0] = 1.1
+    q[28:34, 1] = np.linspace(0, -0.5, 6)
+    q[34:, 1] = -0.5
+    q += np.random.default_rng(0).normal(0, 0.001, q.shape)  # encoder noise does not count as motion
+    a = np.full((n, 4), 8190.0)
+    a[7:19, 0] = 8190 + 3000 + np.arange(12)  # a held lever trembles: never a pause
+    a[27:33, 1] = 8190 - 2500 - np.arange(6)
+    a[22, 2] = 8191  # a blip breaks the pause in two, both long enough
+    pause = D.pause_steps(q, a)
+    # leading pause (0..6), the pause after the swing (21..26) cut by the blip at 22 into runs 21 (too short)
+    # and 24..26 (23 changes the action back), never the moving steps, never the trailing stand-still
+    assert pause[:6].all() and not pause[8:20].any() and not pause[27:34].any()
+    assert pause[24:27].all() and not pause[21:24].any()
+    assert not pause[36:].any()
+    # a run shorter than PAUSE_MIN_STEPS is kept
+    short = a.copy()
+    short[24] = 8100
+    short[26] = 8100.5
+    assert not D.pause_steps(q, short)[25]
+    # joint targets held while the machine still moves towards them: no pause
+    targets = np.repeat(q[-1:], n, axis=0)
+    assert not D.pause_steps(q, targets)[8:20].any()
+
+
+def test_drop_pauses_trains_without_them_and_says_how_many(tmp_path):
+    joints, valves, _ = episode_signals(30, 0)
+    joints[:8] = joints[8]  # the operator waits before starting
+    valves[:8] = 8190
+    with bagio.BagWriter(tmp_path / 'episode_000') as bag:
+        for k in range(30):
+            t = T0 + 0.1 * k
+            bag.write(schema.JOINT_STATES, bagio.make_joint_state(t, joints[k]))
+            bag.write(schema.VALVE_CMD, bagio.make_valve_command(t + 0.002, valves[k]))
+            bag.write(schema.CAMERA_FRONT, bagio.make_compressed_image(t, frame(joints[k], 0), fmt='png'))
+    plain = D.EpisodeDataset(tmp_path, tiny_config(), task='reach', progress=False)
+    dropped = D.EpisodeDataset(tmp_path, tiny_config(drop_pauses=True), task='reach', progress=False)
+    assert plain.dropped_pause_steps == 0 and len(plain) == 30
+    assert dropped.dropped_pause_steps == 8 and len(dropped) == 22  # step 8 is where the levers move: kept
+    np.testing.assert_array_equal(dropped.episodes[0].actions, valves[8:])
+    np.testing.assert_array_equal(dropped.episodes[0].images, plain.episodes[0].images[8:])
+
+
+def test_joint_task_drops_the_valve_dead_zone_and_says_so():
+    cfg = tiny_config(valve_dead_zone=(0.22, 0.15, 0.18, 0.2))
+    ret, notes = D.resolve_task_config(cfg, 'dig_dump_return')
+    assert ret.action_mode == 'joint' and ret.valve_dead_zone is None
+    assert any('valve_dead_zone: dropped' in n for n in notes)
+    kept, _ = D.resolve_task_config(cfg, 'dig_dump')
+    assert kept.valve_dead_zone == (0.22, 0.15, 0.18, 0.2)

@@ -50,6 +50,16 @@ class PolicyConfig:
         state_dim: Length of the joint-state input (swing, boom, stick, bucket positions [rad]).
         action_dim: Length of one action (one value per joint).
         chunk_size: Number of future actions predicted per query (k in ACT; 30 steps = 3 s at 10 Hz).
+        valve_dead_zone: Valve mode only: per-joint dead zone of the valves [fraction of full deflection], e.g.
+            ``ValveMap.probe(plant).dead_zone()`` or the workbench's fitted model. Set, the policy learns and
+            averages actions as the effective lever (dead zone removed) and commands through the dead-zone
+            inverse (``exact.policy.normalize``); None (the paper, plain ACT) learns raw valve counts. Stored
+            with the normalisation statistics in the checkpoint.
+        drop_pauses: Train without the operator's pauses (``exact.policy.dataset.pause_steps``): runs of steps in
+            which the action does not change (all levers released, or a joint target held) while the machine
+            stands still, unless the run ends the episode. In a pause the state says nothing about when the
+            operator goes on, so a policy that learned it can stall there for good. The trainer reports how many
+            steps it dropped. False (the paper) trains on every step.
 
     Transformer:
         hidden_dim: Token width D of every transformer; a multiple of 4 (2D sine embedding) and of ``num_heads``.
@@ -108,6 +118,8 @@ class PolicyConfig:
     state_dim: int = 4
     action_dim: int = 4
     chunk_size: int = 30
+    valve_dead_zone: tuple[float, ...] | None = None
+    drop_pauses: bool = False
     # transformer
     hidden_dim: int = 512
     num_heads: int = 8
@@ -158,6 +170,13 @@ class PolicyConfig:
             if getattr(self, name) < 32:
                 raise ValueError(f'{name}: must be >= 32 (backbone stride), got {getattr(self, name)}')
         _choice('action_mode', self.action_mode, ACTION_MODES)
+        if self.valve_dead_zone is not None:
+            dz = tuple(float(v) for v in self.valve_dead_zone)
+            object.__setattr__(self, 'valve_dead_zone', dz)
+            if self.action_mode != 'valve':
+                raise ValueError(f'valve_dead_zone: only for action_mode valve, not {self.action_mode!r}')
+            if len(dz) != self.action_dim or not all(0.0 <= v < 1.0 for v in dz):
+                raise ValueError(f'valve_dead_zone: expected {self.action_dim} fractions in [0, 1), got {list(dz)}')
         for name in ('state_dim', 'action_dim', 'chunk_size', 'hidden_dim', 'num_heads', 'ff_dim',
                      'encoder_layers', 'decoder_layers', 'cvae_encoder_layers', 'latent_dim',
                      'backbone_base_width', 'norm_groups', 'batch_size', 'training_steps'):

@@ -57,6 +57,10 @@ ACTION_TOPICS: dict[str, str] = {'valve': schema.VALVE_CMD, 'joint': schema.JOIN
 DEFAULT_TOLERANCE_S: float = 0.05
 
 _DEFAULTS = PolicyConfig()
+#: A joint moving slower than this counts as still when looking for pauses [rad/s] (above the encoder noise).
+PAUSE_STILL_SPEED: float = 0.05
+#: Shortest run of unchanged actions that counts as a pause [steps].
+PAUSE_MIN_STEPS: int = 3
 
 
 class DatasetError(bagio.BagError):
@@ -109,7 +113,8 @@ def resolve_task_config(config: PolicyConfig, task: str, streams: Sequence[str] 
     ``--action-mode``) > a config value that differs from ``PolicyConfig``'s default (the file deliberately
     says otherwise) > the task's value. The shipped ``params/policy/*.yaml`` spell out the defaults
     (``[camera]``, ``valve``), so with them the task decides; to train a dig task on the camera alone, pass
-    ``streams=['camera']``. Applying it twice gives the same config.
+    ``streams=['camera']``. Applying it twice gives the same config. ``valve_dead_zone`` only applies to valve
+    actions: a joint-target task drops it (and says so).
     """
     check_task(task)
     notes = []
@@ -127,6 +132,9 @@ def resolve_task_config(config: PolicyConfig, task: str, streams: Sequence[str] 
             why += f' (task {task} would use {_show(task_value)})'
         notes.append(f'{name} {_show(value)}: {why}')
         changes[name] = value
+    if changes['action_mode'] != 'valve' and config.valve_dead_zone is not None:
+        changes['valve_dead_zone'] = None
+        notes.append(f'valve_dead_zone: dropped (action_mode {changes["action_mode"]!r} learns joint targets)')
     return config.replace(**changes), notes
 
 
@@ -327,7 +335,17 @@ class EpisodeDataset(Dataset):
                 raise ValueError(f'{ep.path}: episode was loaded for streams {list(ep.streams)} at '
                                  f'{ep.images.shape[2:4]}, the config wants {list(config.image_streams)} at '
                                  f'{want[1:3]}')
-        self.normalizer = normalizer or Normalizer.fit([e.joints for e in episodes], [e.actions for e in episodes])
+        self.dropped_pause_steps = 0
+        if config.drop_pauses:
+            kept = []
+            for ep in episodes:
+                keep = ~pause_steps(ep.joints, ep.actions)
+                self.dropped_pause_steps += int((~keep).sum())
+                kept.append(dataclasses.replace(ep, joints=ep.joints[keep], actions=ep.actions[keep],
+                                                images=ep.images[keep]))
+            episodes = kept
+        self.normalizer = normalizer or Normalizer.fit([e.joints for e in episodes], [e.actions for e in episodes],
+                                                       config.valve_dead_zone)
         if self.normalizer.state_dim != config.state_dim or self.normalizer.action_dim != config.action_dim:
             raise ValueError(f'EpisodeDataset: normalizer dims ({self.normalizer.state_dim}, '
                              f'{self.normalizer.action_dim}) do not match the config ({config.state_dim}, '
@@ -375,6 +393,38 @@ class EpisodeDataset(Dataset):
     def image_bytes(self) -> int:
         """Memory held by the cached frames [bytes]."""
         return int(self._images.numel())
+
+
+def pause_steps(joints: np.ndarray, actions: np.ndarray, dt: float = 0.1, still_speed: float = PAUSE_STILL_SPEED,
+                min_steps: int = PAUSE_MIN_STEPS) -> np.ndarray:
+    """(T,) bool: the steps of the operator's pauses (see ``PolicyConfig.drop_pauses``).
+
+    A pause is a run of at least ``min_steps`` steps whose action equals the step before's (valve: levers
+    released, no tremor; joint: target held) while every joint moves slower than ``still_speed`` (central
+    difference of the joint positions), and which does not reach the last step (standing still at the end is
+    the task's outcome, and is kept).
+    """
+    joints = np.asarray(joints, dtype=np.float64)
+    actions = np.asarray(actions, dtype=np.float64)
+    n = len(actions)
+    if n < 3:
+        return np.zeros(n, dtype=bool)
+    same = np.ones(n, dtype=bool)
+    same[1:] = np.all(actions[1:] == actions[:-1], axis=1)
+    speed = np.zeros_like(joints)
+    speed[1:-1] = (joints[2:] - joints[:-2]) / (2 * dt)
+    speed[0], speed[-1] = (joints[1] - joints[0]) / dt, (joints[-1] - joints[-2]) / dt
+    idle = same & np.all(np.abs(speed) < still_speed, axis=1)
+    out = np.zeros(n, dtype=bool)
+    start = None
+    for t in range(n + 1):
+        if t < n and idle[t]:
+            start = t if start is None else start
+            continue
+        if start is not None and t < n and t - start >= min_steps:
+            out[start:t] = True
+        start = None
+    return out
 
 
 # ----------------------------------------------------------------------------------------------------------

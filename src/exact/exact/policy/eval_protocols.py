@@ -24,8 +24,9 @@ step) go to the policy; a valve action is clamped and applied, a joint target go
 
 Termination, the same for every policy and baseline: the episode ends at the step limit
 (``exact.sim.episode.MAX_STEPS`` of the task unless overridden) or as soon as the machine, after having moved,
-has stood still for ``still_s`` (2 s: every true joint speed below ``still_speed``, 0.02 rad/s) -- a policy
-that has finished (or stalled) does not run on to the limit. The outcome is then judged by
+has stood still for ``still_s`` (2 s: every true joint speed below ``still_speed``, 0.005 rad/s, 3.5 cm/s at
+7 m reach) -- a policy that has finished (or stalled) does not run on to the limit, and one that creeps on
+just past the valves' dead zones (final positioning) has not stalled. The outcome is then judged by
 ``exact.operators.criteria.evaluate``, the scripted operators' criteria.
 """
 
@@ -185,7 +186,7 @@ class ClosedLoopConfig:
     jpeg_quality: int = 90
     max_steps: int | None = None
     still_s: float = 2.0
-    still_speed: float = 0.02
+    still_speed: float = 0.005
 
     def __post_init__(self) -> None:
         if self.episodes < 0:

@@ -96,16 +96,21 @@ class PolicyRunner:
     def step(self, joints: np.ndarray, images: Mapping[str, np.ndarray]) -> PolicyStep:
         """One control step: joints (state_dim,) [rad], images {stream: H x W x 3 uint8} -> action, chunk."""
         self.last_queried = self.ensembler.needs_query()
+        norm = self.normalizer
         if self.last_queried:
-            self._chunk = self.predict_chunk(joints, images)
-            action = self.ensembler.update(self._chunk)
+            space = self.predict_chunk(joints, images, decode=False)
+            self._chunk = norm.decode_action(space)
+            action = self.ensembler.update(space)  # averaged in the action space (effective lever with a dead zone)
         else:
             self._check_joints(joints)
             action = self.ensembler.update(None)
-        return PolicyStep(action, self._chunk.copy())
+        return PolicyStep(norm.decode_action(action), self._chunk.copy())
 
-    def predict_chunk(self, joints: np.ndarray, images: Mapping[str, np.ndarray]) -> np.ndarray:
-        """Run the model once (no ensembling): -> chunk (chunk_size, action_dim) in data units."""
+    def predict_chunk(self, joints: np.ndarray, images: Mapping[str, np.ndarray], decode: bool = True) -> np.ndarray:
+        """Run the model once (no ensembling): -> chunk (chunk_size, action_dim) in data units.
+
+        ``decode=False``: in the action space the model averages in (``Normalizer.unstandardize_action``).
+        """
         cfg = self.config
         joints = self._check_joints(joints)
         frames = stack_streams(images, cfg.image_streams, cfg.image_height, cfg.image_width, self.resize)
@@ -124,8 +129,8 @@ class PolicyRunner:
             torch.cuda.synchronize(self.device)
         self.last_forward_s = time.perf_counter() - start
         self.forward_times_s.append(self.last_forward_s)
-        chunk = chunk[0].to('cpu', torch.float64).numpy()  # (K, A)
-        return self.normalizer.unnormalize_action(chunk)
+        chunk = self.normalizer.unstandardize_action(chunk[0].to('cpu', torch.float64).numpy())  # (K, A)
+        return self.normalizer.decode_action(chunk) if decode else chunk
 
     def _check_joints(self, joints: np.ndarray) -> np.ndarray:
         joints = np.asarray(joints, dtype=np.float64)

@@ -263,6 +263,10 @@ def train(config: PolicyConfig | str | Path | None, task: str, data: str | Path 
         train_set = ds_mod.EpisodeDataset(episodes[:-1], cfg,
                                           normalizer=ckpt.normalizer if ckpt is not None else None)
         val_set = ds_mod.EpisodeDataset(episodes[-1:], cfg, normalizer=train_set.normalizer)
+        if cfg.drop_pauses and dist_info.rank == 0:
+            total = len(train_set) + train_set.dropped_pause_steps
+            print(f'exact train: drop_pauses: trained without {train_set.dropped_pause_steps} of {total} steps (operator pauses); '
+                  f'validation without {val_set.dropped_pause_steps}', file=sys.stderr)
         del episodes
         load_time = time.perf_counter() - load_start
 
@@ -402,6 +406,7 @@ def train(config: PolicyConfig | str | Path | None, task: str, data: str | Path 
             'image_streams': list(cfg.image_streams), 'image_size': [cfg.image_height, cfg.image_width],
             'action_mode': cfg.action_mode, 'train_episodes': train_set.names, 'val_episode': val_set.names[0],
             'train_samples': len(train_set), 'val_samples': len(val_set),
+            'dropped_pause_steps': {'train': train_set.dropped_pause_steps, 'val': val_set.dropped_pause_steps},
             'image_cache_mib': (train_set.image_bytes + val_set.image_bytes) / 2**20,
             'first': {k: float(np.mean(history[k][:first])) for k in ('loss', 'l1', 'kl')},
             'final': {k: float(np.mean(history[k][-window:])) for k in ('loss', 'l1', 'kl')},
