@@ -265,8 +265,8 @@ def train(config: PolicyConfig | str | Path | None, task: str, data: str | Path 
         val_set = ds_mod.EpisodeDataset(episodes[-1:], cfg, normalizer=train_set.normalizer)
         if cfg.drop_pauses and dist_info.rank == 0:
             total = len(train_set) + train_set.dropped_pause_steps
-            print(f'exact train: drop_pauses: trained without {train_set.dropped_pause_steps} of {total} steps (operator pauses); '
-                  f'validation without {val_set.dropped_pause_steps}', file=sys.stderr)
+            print(f'exact train: drop_pauses: trained without {train_set.dropped_pause_steps} of {total} steps '
+                  f'(operator pauses); validation without {val_set.dropped_pause_steps}', file=sys.stderr)
         del episodes
         load_time = time.perf_counter() - load_start
 
