@@ -35,6 +35,30 @@ def test_operator_succeeds(sim, task):
             assert log.joint_target is not None and log.joint_target.shape == log.joints.shape
 
 
+def test_dig_dump_return_ends_at_the_sites_return_pose_from_any_start(sim):
+    """The return pose is the dig zone's (criteria.return_tip), not the episode's start: two starts far apart
+    end at the same place, and ending at the start instead would fail."""
+    from exact.machine import kinematics
+    from exact.operators.criteria import RETURN_TOLERANCE, evaluate, return_tip
+
+    op = ScriptedOperator('dig_dump_return', sim)
+    home = return_tip(sim.terrain)
+    ends, starts = [], []
+    for seed in (3, 4, 5):
+        log = run_episode('dig_dump_return', sim, op, np.random.default_rng(seed), render=False)
+        assert log.outcome.success, log.outcome.detail
+        ends.append(sim.tip())
+        starts.append(kinematics.bucket_tip(sim.machine, log.joints[0]))
+        assert np.linalg.norm(ends[-1] - home) <= RETURN_TOLERANCE
+    assert max(np.linalg.norm(a - b) for a in starts for b in starts) > 2 * RETURN_TOLERANCE
+    far = max(starts, key=lambda s: np.linalg.norm(s - home))
+    sim.reset(kinematics.inverse_kinematics(sim.machine, far, -1.6, adjust_pitch=True).q, t0=0.0, seed=0)
+    judged = evaluate('dig_dump_return', sim, far, 1)  # standing at the start pose, handed in as start_tip
+    assert np.linalg.norm(sim.tip() - far) < 0.05
+    assert judged.tip_error > RETURN_TOLERANCE and not judged.success
+    np.testing.assert_allclose(judged.tip_error, np.linalg.norm(sim.tip() - home))
+
+
 def test_soil_conserved_over_dig_dump(sim):
     op = ScriptedOperator('dig_dump', sim)
     log = run_episode('dig_dump', sim, op, np.random.default_rng(5), render=False)

@@ -2,8 +2,11 @@
 
 - reach: the bucket tip ends within ``REACH_TOLERANCE`` (0.3 m) of the traffic cone's top.
 - dig_dump: at least ``DUMP_MIN_VOLUME`` (0.5 m^3) of soil moved into the dump zone per cycle.
-- dig_dump_return: dig_dump's criterion, and the bucket tip ends within 0.3 m of where it started (the
-  dig-start pose above the dig zone).
+- dig_dump_return: dig_dump's criterion, and the bucket tip ends within 0.3 m of the return pose: the dig
+  zone's centre, ``RETURN_HEIGHT`` above its original surface (``return_tip``), where the next cycle would start.
+  The return pose is the site's, not wherever the episode happened to start: a policy without memory cannot know
+  its start pose after a 40 s cycle (nothing it sees shows it), and an operator returning for the next pass aims
+  at the dig zone, not at an old pose.
 """
 
 from __future__ import annotations
@@ -15,6 +18,14 @@ import numpy as np
 REACH_TOLERANCE = 0.3  # [m]
 RETURN_TOLERANCE = 0.3  # [m]
 DUMP_MIN_VOLUME = 0.5  # [m^3] per cycle
+RETURN_HEIGHT = 1.2  # [m] above the dig zone's original surface
+
+
+def return_tip(terrain) -> np.ndarray:
+    """(3,) where dig_dump_return brings the bucket tip back to [m]: above the dig zone's centre."""
+    dz = terrain.dig_zone
+    z = float(terrain.height_at(dz.center_x, dz.center_y, terrain.original)) + RETURN_HEIGHT
+    return np.array([dz.center_x, dz.center_y, z])
 
 
 @dataclass
@@ -45,10 +56,10 @@ def evaluate(task: str, sim, start_tip: np.ndarray, steps: int, cycles: int = 1)
         ok = dumped >= DUMP_MIN_VOLUME * cycles
         detail = f'{dumped:.2f} m^3 in the dump zone (>= {DUMP_MIN_VOLUME * cycles})'
     elif task == 'dig_dump_return':
-        err = float(np.linalg.norm(tip - np.asarray(start_tip)))
+        err = float(np.linalg.norm(tip - return_tip(sim.terrain)))
         ok = dumped >= DUMP_MIN_VOLUME * cycles and err <= RETURN_TOLERANCE
         detail = (f'{dumped:.2f} m^3 in the dump zone (>= {DUMP_MIN_VOLUME * cycles}), tip {err:.2f} m from the '
-                  f'start pose (<= {RETURN_TOLERANCE})')
+                  f'return pose (<= {RETURN_TOLERANCE})')
     else:
         raise ValueError(f'unknown task {task!r}')
     return Outcome(task, bool(ok), steps, err, dumped, sim.volume_error(), detail)

@@ -4,7 +4,7 @@
 |---|---|---|
 | reach | valve | from a varied start pose: bucket above the traffic cone, then down onto it |
 | dig_dump | valve | from above the dig zone: penetrate, drag, curl, lift, swing to the dump zone, dump |
-| dig_dump_return | joint targets | dig_dump, then swing back to the start pose above the dig zone |
+| dig_dump_return | joint targets | dig_dump, then swing back over the dig zone (the return pose) |
 
 An operator plans tip waypoints with inverse kinematics at the start of an episode (varied per episode: dig
 point, depth, heights), then follows them. In the valve tasks a :class:`~exact.operators.human.HumanHand`
@@ -23,6 +23,7 @@ import numpy as np
 from exact.constants import NEUTRAL
 from exact.control.servo import JointTracker, ValveMap
 from exact.machine import kinematics
+from exact.operators.criteria import return_tip
 from exact.operators.human import HumanConfig, HumanHand
 
 TASKS = ('reach', 'dig_dump', 'dig_dump_return')
@@ -182,12 +183,12 @@ class ScriptedOperator:
             plan.append(self._wp_q('close bucket', q_close, tol=0.4, hold_s=rng.uniform(0.2, 0.5), pace=3.0,
                                    joint_tol=loose))
         else:
-            q_ret = q0.copy()
+            home = return_tip(ter)  # the dig zone, where the next cycle starts (exact.operators.criteria)
+            az_home = math.atan2(home[1], home[0])
             plan += [
-                self._wp('back over dig zone', self.start_tip + np.array([0, 0, 0.6]), -1.9,
-                         float(q_ret[0]), tol=0.25, through=True),
-                Waypoint('return to start pose', q_ret, self.start_tip.copy(), tol=0.1,
-                         hold_s=rng.uniform(0.8, 1.5), fine=True),
+                self._wp('back over dig zone', home + np.array([0, 0, 0.6]), -1.9, az_home, tol=0.25, through=True),
+                self._wp('return to dig pose', home, -1.65, az_home, tol=0.1, hold_s=rng.uniform(0.8, 1.5),
+                         fine=True),
             ]
         return plan
 
