@@ -18,8 +18,9 @@ from exact import cli
 from exact.constants import VALVE_MAX, VALVE_MIN
 from exact.policy.checkpoint import CheckpointError, load_checkpoint
 from exact.policy.config import load_policy_config, save_policy_config
+from exact.policy.dataset import EpisodeDataset
 from exact.policy.inference import PolicyRunner
-from exact.policy.train import step_seed, train, weight_digest
+from exact.policy.train import evaluate, step_seed, train, weight_digest
 
 torch.set_num_threads(1)
 
@@ -117,6 +118,22 @@ def test_resume_repeats_the_straight_run_exactly(bags, config_file, tmp_path):
     with pytest.raises(ValueError, match='holds a run already'):
         train(config_file, 'reach', bags, tmp_path / 'split', steps=6, **kwargs)
     assert step_seed(0, 3) != step_seed(0, 4) != step_seed(0, 4, rank=1)
+
+
+def test_augmentation_changes_training_and_stays_reproducible(bags, tmp_path):
+    kwargs = dict(val_every=3, threads=1, progress=False)
+    plain = train(tiny_config(), 'reach', bags, tmp_path / 'plain', steps=3, **kwargs)
+    for name, changes in (('shift', dict(augment_shift=3)), ('noise', dict(augment_state_noise=0.2))):
+        a = train(tiny_config(**changes), 'reach', bags, tmp_path / f'{name}_a', steps=3, **kwargs)
+        b = train(tiny_config(**changes), 'reach', bags, tmp_path / f'{name}_b', steps=3, **kwargs)
+        assert a.metrics['weight_sha256'] == b.metrics['weight_sha256'], name  # seeded per step
+        assert a.metrics['weight_sha256'] != plain.metrics['weight_sha256'], name  # the inputs were changed
+        assert load_policy_config(tmp_path / f'{name}_a' / 'config.yaml') == tiny_config(**changes, training_steps=3)
+        # validation sees the inputs as recorded: the final weights on the plain held-out episode give its L1
+        ckpt = load_checkpoint(a.checkpoint)
+        val_set = EpisodeDataset(bags / 'episode_002', ckpt.config, task='reach', normalizer=ckpt.normalizer,
+                                 progress=False)
+        assert evaluate(ckpt.model, val_set, 'cpu', 64)['l1'] == pytest.approx(a.metrics['val_l1'], rel=1e-6)
 
 
 def _free_port() -> int:

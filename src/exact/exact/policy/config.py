@@ -60,6 +60,10 @@ class PolicyConfig:
             stands still, unless the run ends the episode. In a pause the state says nothing about when the
             operator goes on, so a policy that learned it can stall there for good. The trainer reports how many
             steps it dropped. False (the paper) trains on every step.
+        augment_shift: Training only: shift every image by a random offset of up to this many pixels per axis,
+            edges repeated (``exact.policy.augment.random_shift``); 0 (the paper) trains on the frames as they are.
+        augment_state_noise: Training only: std of Gaussian noise added to the normalised joint input (fractions
+            of each joint's standard deviation; ``exact.policy.augment.state_noise``); 0 (the paper) adds none.
 
     Transformer:
         hidden_dim: Token width D of every transformer; a multiple of 4 (2D sine embedding) and of ``num_heads``.
@@ -120,6 +124,8 @@ class PolicyConfig:
     chunk_size: int = 30
     valve_dead_zone: tuple[float, ...] | None = None
     drop_pauses: bool = False
+    augment_shift: int = 0
+    augment_state_noise: float = 0.0
     # transformer
     hidden_dim: int = 512
     num_heads: int = 8
@@ -177,6 +183,12 @@ class PolicyConfig:
                 raise ValueError(f'valve_dead_zone: only for action_mode valve, not {self.action_mode!r}')
             if len(dz) != self.action_dim or not all(0.0 <= v < 1.0 for v in dz):
                 raise ValueError(f'valve_dead_zone: expected {self.action_dim} fractions in [0, 1), got {list(dz)}')
+        if self.augment_shift < 0 or self.augment_shift >= min(self.image_height, self.image_width) // 2:
+            raise ValueError(f'augment_shift: must be in [0, {min(self.image_height, self.image_width) // 2}) px, '
+                             f'got {self.augment_shift}')
+        if not 0.0 <= self.augment_state_noise < 10.0:
+            raise ValueError(f'augment_state_noise: must be in [0, 10) (normalised units), got '
+                             f'{self.augment_state_noise}')
         for name in ('state_dim', 'action_dim', 'chunk_size', 'hidden_dim', 'num_heads', 'ff_dim',
                      'encoder_layers', 'decoder_layers', 'cvae_encoder_layers', 'latent_dim',
                      'backbone_base_width', 'norm_groups', 'batch_size', 'training_steps'):

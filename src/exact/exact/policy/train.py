@@ -271,6 +271,7 @@ def train(config: PolicyConfig | str | Path | None, task: str, data: str | Path 
         load_time = time.perf_counter() - load_start
 
         # --- model, optimiser ---------------------------------------------------------------------------
+        from exact.policy import augment
         from exact.policy.act import build_act, build_optimizer
 
         torch.manual_seed(cfg.seed)
@@ -344,6 +345,10 @@ def train(config: PolicyConfig | str | Path | None, task: str, data: str | Path 
                 torch.manual_seed(step_seed(cfg.seed, step, dist_info.rank))
                 state = batch['state'].to(device, non_blocking=True)
                 images = _images(batch['images'].to(device, non_blocking=True))
+                if cfg.augment_shift:
+                    images = augment.random_shift(images, cfg.augment_shift)
+                if cfg.augment_state_noise:
+                    state = augment.state_noise(state, cfg.augment_state_noise)
                 actions = batch['actions'].to(device, non_blocking=True)
                 pad = batch['action_is_pad'].to(device, non_blocking=True)
                 terms = net(state, images, actions, pad)
