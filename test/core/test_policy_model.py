@@ -148,6 +148,21 @@ def test_model_loss_uses_masked_l1_and_kl():
     torch.testing.assert_close(terms['loss'], terms['l1'] + 10.0 * terms['kl'])
 
 
+def test_l2_action_loss_is_the_masked_mean_square():
+    cfg = small_config(kl_weight=10.0, action_loss='l2')
+    model = build_act(cfg).eval()
+    state, images, actions = batch(cfg)
+    pad = torch.zeros(3, K, dtype=torch.bool)
+    pad[2, 1:] = True
+    terms = model.loss(state, images, actions, pad)
+    out = model(state, images, actions, pad)
+    torch.testing.assert_close(terms['l2'], ((out.actions - actions) ** 2)[~pad].mean())
+    torch.testing.assert_close(terms['l1'], (out.actions - actions).abs()[~pad].mean())  # still logged
+    torch.testing.assert_close(terms['loss'], terms['l2'] + 10.0 * terms['kl'])
+    with pytest.raises(ValueError, match='action_loss'):
+        small_config(action_loss='huber')
+
+
 def test_kl_against_torch_distributions():
     mu, logvar = torch.randn(5, 32), torch.randn(5, 32)
     normal = torch.distributions.Normal(mu, (0.5 * logvar).exp())

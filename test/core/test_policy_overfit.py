@@ -74,3 +74,29 @@ def test_small_model_overfits_one_episode():
     final_l1 = inference_l1()
     assert start_l1 > 0.3
     assert final_l1 < 0.05, f'normalised L1 {final_l1:.4f} after {steps} steps (start {start_l1:.4f})'
+
+
+@pytest.mark.parametrize('loss, expected', [('l1', 0.0), ('l2', 0.4)])
+def test_l1_learns_the_median_l2_the_mean_of_a_feathered_lever(loss, expected):
+    """One observation, the lever released in 60 % of the samples and pushed (1.0) in 40 %: L1 learns 'released'
+    (the median: a policy that stops), L2 the average opening 0.4 (the operator's average speed)."""
+    torch.manual_seed(0)
+    cfg = PolicyConfig(image_height=32, image_width=32, chunk_size=4, hidden_dim=32, num_heads=4, ff_dim=64,
+                       encoder_layers=1, decoder_layers=1, backbone_base_width=8, norm_groups=4, dropout=0.0,
+                       lr=3e-3, use_vae=False, action_loss=loss)
+    model = build_act(cfg)
+    optimizer = build_optimizer(model)
+    n = 20
+    state = torch.zeros(n, 4)
+    pixels = torch.zeros(n, 1, 3, 32, 32)
+    chunks = torch.zeros(n, 4, 4)
+    chunks[:8] = 1.0  # 8 of 20 samples: pushed
+    for _ in range(300):
+        loss_value = model.loss(state, pixels, chunks)['loss']
+        optimizer.zero_grad()
+        loss_value.backward()
+        optimizer.step()
+    model.eval()
+    with torch.no_grad():
+        pred = model(state[:1], pixels[:1]).actions
+    assert float((pred - expected).abs().max()) < 0.08, f'{loss}: predicted {pred.mean().item():.3f}'

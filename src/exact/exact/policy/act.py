@@ -134,14 +134,19 @@ class ACT(nn.Module):
 
     def loss(self, state: torch.Tensor, images: torch.Tensor, actions: torch.Tensor,
              action_is_pad: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
-        """Training loss terms: 'loss' (total), 'l1', 'kl' (0 without the CVAE); all scalars."""
+        """Training loss terms, all scalars: 'loss' = reconstruction + kl_weight * 'kl' (0 without the CVAE), the
+        reconstruction being 'l1' or 'l2' as ``config.action_loss`` says; 'l1' is always returned (logged)."""
         out = self.forward(state, images, actions, action_is_pad)
         l1 = masked_l1(out.actions, actions, action_is_pad)
         if out.mu is None:
             kl = torch.zeros((), dtype=l1.dtype, device=l1.device)
         else:
             kl = kl_divergence(out.mu, out.logvar)
-        return {'loss': l1 + self.config.kl_weight * kl, 'l1': l1, 'kl': kl}
+        terms = {'l1': l1, 'kl': kl}
+        if self.config.action_loss == 'l2':
+            terms['l2'] = masked_l1(out.actions, actions, action_is_pad, square=True)
+        terms['loss'] = terms[self.config.action_loss] + self.config.kl_weight * kl
+        return terms
 
     def set_channels_last(self, enabled: bool) -> None:
         """Run the backbone (weights and inputs) in channels-last memory format, or back to contiguous."""
@@ -172,13 +177,17 @@ class ACT(nn.Module):
                                  f'{tuple(action_is_pad.shape)}')
 
 
-def masked_l1(pred: torch.Tensor, target: torch.Tensor, is_pad: torch.Tensor | None = None) -> torch.Tensor:
-    """Mean |pred - target| over VALID elements: pred, target (B, K, A), is_pad (B, K) True = padded.
+def masked_l1(pred: torch.Tensor, target: torch.Tensor, is_pad: torch.Tensor | None = None,
+              square: bool = False) -> torch.Tensor:
+    """Mean |pred - target| (``square``: (pred - target)^2) over VALID elements: pred, target (B, K, A), is_pad
+    (B, K) True = padded.
 
     Dividing by the number of valid elements (not B*K*A) keeps the per-element weight independent of how much
     of a chunk is padding, so steps near episode ends count as much as any other.
     """
     err = (pred - target).abs()  # (B, K, A)
+    if square:
+        err = err * err
     if is_pad is None:
         return err.mean()
     valid = (~is_pad)[..., None].to(err.dtype).expand_as(err)  # (B, K, A)

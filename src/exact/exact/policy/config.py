@@ -27,6 +27,7 @@ NORM_TYPES: tuple[str, ...] = ('group', 'batch', 'frozen_batch')
 ENSEMBLE_MODES: tuple[str, ...] = ('ensemble', 'off')
 AUTOCAST_DTYPES: tuple[str, ...] = ('none', 'bfloat16')
 ACTIVATIONS: tuple[str, ...] = ('relu', 'gelu')
+ACTION_LOSSES: tuple[str, ...] = ('l1', 'l2')
 
 #: Fields that define what a trained policy consumes and produces: a checkpoint is only usable by a caller
 #: whose inputs agree on all of them (see ``exact.policy.checkpoint``).
@@ -82,6 +83,11 @@ class PolicyConfig:
         cvae_encoder_layers: Layers of the CVAE encoder over [CLS, joints, action chunk].
         latent_dim: Size of the style variable z.
         kl_weight: Weight beta of the KL term in the loss (ExACT Table II: 10).
+        action_loss: Reconstruction loss of the action chunk: 'l1' (ACT, the paper) or 'l2' (mean squared). L1
+            fits the conditional median of the demonstrated actions, L2 their mean. Where an operator feathers a
+            lever (pushes, releases, pushes again) over the same states, the median of his valve commands is
+            "released" and a policy trained with L1 stops there; the mean is the average valve opening, i.e. the
+            average speed the operator moved at. Validation always reports L1.
 
     Backbone (ResNet-18 layout, BasicBlock, blocks per stage ``backbone_blocks``, stride 32 at the last stage):
         backbone_base_width: Channels of the stem and first stage; the stages use 1x, 2x, 4x, 8x of it
@@ -140,6 +146,7 @@ class PolicyConfig:
     cvae_encoder_layers: int = 4
     latent_dim: int = 32
     kl_weight: float = 10.0
+    action_loss: str = 'l1'
     # backbone
     backbone_base_width: int = 64
     backbone_blocks: tuple[int, ...] = (2, 2, 2, 2)
@@ -201,6 +208,7 @@ class PolicyConfig:
         if not 0.0 <= self.dropout < 1.0:
             raise ValueError(f'dropout: must be in [0, 1), got {self.dropout}')
         _choice('activation', self.activation, ACTIVATIONS)
+        _choice('action_loss', self.action_loss, ACTION_LOSSES)
         if self.kl_weight < 0:
             raise ValueError(f'kl_weight: must be >= 0, got {self.kl_weight}')
         if len(self.backbone_blocks) != 4 or min(self.backbone_blocks) < 1:
