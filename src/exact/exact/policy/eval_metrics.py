@@ -151,6 +151,14 @@ def action_errors(pred: np.ndarray, demo: np.ndarray, scale: np.ndarray | None =
     return out
 
 
+def normalised_l1(pred: np.ndarray, demo: np.ndarray, normalizer) -> float:
+    """Mean |pred - demo| in the unit of the training L1: both (T, A) sequences normalised as the trainer does
+    (``Normalizer.normalize_action``: the effective lever past the dead zone where the checkpoint learned that,
+    then standardised). Two commands inside a valve's dead zone differ by 0 here, as they do for the machine."""
+    pred, demo = _pair(pred, demo)
+    return float(np.mean(np.abs(normalizer.normalize_action(pred) - normalizer.normalize_action(demo))))
+
+
 def signal_metrics(pred: np.ndarray, demo: np.ndarray, scale: np.ndarray | None = None,
                    fs: float = SAMPLE_RATE_HZ) -> dict[str, np.ndarray | float]:
     """All time-aligned metrics of a predicted vs demonstrated action sequence (T, dim) in one mapping."""

@@ -290,7 +290,7 @@ def evaluate(checkpoint: str | Path, data: str | Path | Sequence[str | Path], *,
         res = offline_protocol(runner, arrays.joints, arrays.actions, arrays.images, arrays.streams,
                                cfg.action_mode, model, machine, dt)
         offline[row.name] = res
-        offline_metrics[row.name] = _offline_metrics(res, row.checkpoint.normalizer.action_std, machine, em)
+        offline_metrics[row.name] = _offline_metrics(res, row.checkpoint.normalizer, machine, em)
         if progress:
             m = offline_metrics[row.name]
             _note(f'offline {row.name}: action L1 {m["action_l1_normalised"]:.3f} (normalised), joint RMSE '
@@ -473,12 +473,13 @@ def _training_starts(train_bags: list[Path], data: Any) -> tuple[Any, list[Any],
     return np.array(first).reshape(-1, 4), valves, seeds
 
 
-def _offline_metrics(res: OfflineResult, scale: Any, machine: Any, em: Any) -> dict[str, Any]:
+def _offline_metrics(res: OfflineResult, normalizer: Any, machine: Any, em: Any) -> dict[str, Any]:
     import numpy as np
 
     from exact.machine import kinematics
 
-    sig = em.signal_metrics(res.actions, res.demo_actions, scale)
+    sig = em.signal_metrics(res.actions, res.demo_actions)
+    l1_normalised = em.normalised_l1(res.actions, res.demo_actions, normalizer)
     joint_rmse = np.sqrt(np.mean((res.joints - res.demo_joints) ** 2, axis=0))
     ref_rmse = np.sqrt(np.mean((res.reference_joints - res.demo_joints) ** 2, axis=0))
     tip = kinematics.bucket_tip(machine, res.joints)
@@ -488,7 +489,7 @@ def _offline_metrics(res: OfflineResult, scale: Any, machine: Any, em: Any) -> d
     return {
         'steps': int(len(res.t)), 'queries': int(res.queried.sum()),
         'action_l1': _per_joint(sig['l1']), 'action_rmse': _per_joint(sig['rmse']),
-        'action_l1_normalised': sig['l1_normalised'],
+        'action_l1_normalised': l1_normalised,
         'joint_rmse_rad': _per_joint(joint_rmse), 'joint_rmse_mean_rad': float(joint_rmse.mean()),
         'reference_joint_rmse_rad': _per_joint(ref_rmse), 'reference_joint_rmse_mean_rad': float(ref_rmse.mean()),
         'tip_error_mean_m': float(tip_err.mean()), 'tip_error_final_m': float(tip_err[-1]),
