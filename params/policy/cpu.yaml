@@ -1,9 +1,9 @@
 # Small ACT policy for two CPU cores: trains a reach policy (8 episodes x ~180 steps) in minutes.
 # Same structure as paper.yaml (Table II's KL weight and chunk kept), smaller images, widths and depths.
 # Every field is documented in exact/policy/config.py (PolicyConfig); units in brackets.
-# Two data decisions beyond the paper (both off in paper.yaml): valve actions are learned as the effective lever
-# past the valves' dead zones, and the operator's pauses are left out of training (see the README's policy
-# section for what each does to closed-loop success).
+# Three decisions beyond the paper (all off in paper.yaml): valve actions are learned as the effective lever
+# past the valves' dead zones, the operator's pauses are left out of training, and the loss is L2 (the mean of
+# the demonstrated actions) instead of L1 (see the README's policy section for what each does to closed loop).
 
 # --- inputs and outputs ---
 image_streams: [camera]    # reach; dig_dump and dig_dump_return: [camera, dig, dump]
@@ -15,6 +15,8 @@ action_dim: 4
 chunk_size: 30             # as Table II
 valve_dead_zone: [0.22, 0.15, 0.18, 0.20]  # realistic plant: ValveMap.probe onsets (exact/policy/normalize.py); joint tasks drop it
 drop_pauses: true          # train without the operator's pauses (exact/policy/config.py)
+augment_shift: 0           # [px] random image shift while training: tried 4, worse on reach (README)
+augment_state_noise: 0.0   # joint-input noise while training [normalised]: tried 0.1, worse on reach
 
 # --- transformer ---
 hidden_dim: 128
@@ -31,6 +33,7 @@ use_vae: true
 cvae_encoder_layers: 2
 latent_dim: 32
 kl_weight: 10.0            # as Table II
+action_loss: l2            # mean, not ACT's median (L1): the operator feathers the levers (README, policy)
 
 # --- backbone: ResNet-18 layout at quarter width (16-32-64-128) ---
 backbone_base_width: 16

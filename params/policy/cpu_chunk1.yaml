@@ -13,6 +13,8 @@ action_dim: 4
 chunk_size: 1              # single-step behaviour cloning: the chunk-1 baseline of exact eval --baselines
 valve_dead_zone: [0.22, 0.15, 0.18, 0.20]  # realistic plant: ValveMap.probe onsets (exact/policy/normalize.py); joint tasks drop it
 drop_pauses: true          # train without the operator's pauses (exact/policy/config.py)
+augment_shift: 0           # [px] random image shift while training: tried 4, worse on reach (README)
+augment_state_noise: 0.0   # joint-input noise while training [normalised]: tried 0.1, worse on reach
 
 # --- transformer ---
 hidden_dim: 128
@@ -29,6 +31,7 @@ use_vae: true
 cvae_encoder_layers: 2
 latent_dim: 32
 kl_weight: 10.0            # as Table II
+action_loss: l2            # mean, not ACT's median (L1): the operator feathers the levers (README, policy)
 
 # --- backbone: ResNet-18 layout at quarter width (16-32-64-128) ---
 backbone_base_width: 16

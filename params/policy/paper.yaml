@@ -14,6 +14,8 @@ action_dim: 4              # one action per joint
 chunk_size: 30             # Table II: 30 steps = 3 s at 10 Hz
 valve_dead_zone: null      # null: raw valve counts, as the paper
 drop_pauses: false          # true: train without the operator's pauses (exact/policy/config.py)
+augment_shift: 0            # no training-time augmentation in the paper
+augment_state_noise: 0.0
 
 # --- transformer (ACT sizes) ---
 hidden_dim: 512            # token width
@@ -30,6 +32,7 @@ use_vae: true
 cvae_encoder_layers: 4
 latent_dim: 32             # size of z
 kl_weight: 10.0            # Table II
+action_loss: l1             # ACT and the paper; cpu.yaml uses l2 (exact/policy/config.py)
 
 # --- backbone: standard ResNet-18 widths (64-128-256-512), trained from scratch ---
 backbone_base_width: 64
