@@ -249,6 +249,29 @@ def test_drop_pauses_trains_without_them_and_says_how_many(tmp_path):
     np.testing.assert_array_equal(dropped.episodes[0].images, plain.episodes[0].images[8:])
 
 
+def test_final_hold_is_found_despite_lever_tremor_and_trimmed(tmp_path):
+    n = 30
+    joints, valves, _ = episode_signals(n, 1)
+    joints[18:] = joints[18]  # the operator reached the goal at step 18 and holds
+    valves[18:] = 8190 + np.random.default_rng(2).integers(-40, 40, (n - 18, 4))  # tremor inside the dead zone
+    assert D.final_hold_start(joints, valves) == 19  # step 18 still moves: central difference with step 17
+    assert not D.pause_steps(joints, valves).any()  # the trembling hand is no pause
+    moving = np.cumsum(np.full((n, 4), 0.02), axis=0)
+    assert D.final_hold_start(moving, valves) == n  # an episode that ends moving has no hold
+    with bagio.BagWriter(tmp_path / 'episode_000') as bag:
+        for k in range(n):
+            t = T0 + 0.1 * k
+            bag.write(schema.JOINT_STATES, bagio.make_joint_state(t, joints[k]))
+            bag.write(schema.VALVE_CMD, bagio.make_valve_command(t + 0.002, valves[k]))
+            bag.write(schema.CAMERA_FRONT, bagio.make_compressed_image(t, frame(joints[k], 0), fmt='png'))
+    trimmed = D.EpisodeDataset(tmp_path, tiny_config(final_hold_keep=4), task='reach', progress=False)
+    assert trimmed.trimmed_hold_steps == n - 23 and len(trimmed) == 23
+    np.testing.assert_array_equal(trimmed.episodes[0].actions, valves[:23])
+    assert D.EpisodeDataset(tmp_path, tiny_config(), task='reach', progress=False).trimmed_hold_steps == 0
+    with pytest.raises(ValueError, match='final_hold_keep'):
+        tiny_config(final_hold_keep=0)
+
+
 def test_joint_task_drops_the_valve_dead_zone_and_says_so():
     cfg = tiny_config(valve_dead_zone=(0.22, 0.15, 0.18, 0.2))
     ret, notes = D.resolve_task_config(cfg, 'dig_dump_return')

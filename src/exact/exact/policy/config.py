@@ -61,6 +61,10 @@ class PolicyConfig:
             stands still, unless the run ends the episode. In a pause the state says nothing about when the
             operator goes on, so a policy that learned it can stall there for good. The trainer reports how many
             steps it dropped. False (the paper) trains on every step.
+        final_hold_keep: Keep at most this many steps of each episode's final hold (the trailing still steps with
+            the levers released, ``exact.policy.dataset.final_hold_start``); None (the paper) keeps all. The
+            operator holds 2-3.5 s at the goal before the recording stops: every state near the goal then has
+            many "released" samples, and a policy trained with them stops short of the goal.
         augment_shift: Training only: shift every image by a random offset of up to this many pixels per axis,
             edges repeated (``exact.policy.augment.random_shift``); 0 (the paper) trains on the frames as they are.
         augment_state_noise: Training only: std of Gaussian noise added to the normalised joint input (fractions
@@ -130,6 +134,7 @@ class PolicyConfig:
     chunk_size: int = 30
     valve_dead_zone: tuple[float, ...] | None = None
     drop_pauses: bool = False
+    final_hold_keep: int | None = None
     augment_shift: int = 0
     augment_state_noise: float = 0.0
     # transformer
@@ -190,6 +195,8 @@ class PolicyConfig:
                 raise ValueError(f'valve_dead_zone: only for action_mode valve, not {self.action_mode!r}')
             if len(dz) != self.action_dim or not all(0.0 <= v < 1.0 for v in dz):
                 raise ValueError(f'valve_dead_zone: expected {self.action_dim} fractions in [0, 1), got {list(dz)}')
+        if self.final_hold_keep is not None and self.final_hold_keep < 1:
+            raise ValueError(f'final_hold_keep: must be >= 1 step or null, got {self.final_hold_keep}')
         if self.augment_shift < 0 or self.augment_shift >= min(self.image_height, self.image_width) // 2:
             raise ValueError(f'augment_shift: must be in [0, {min(self.image_height, self.image_width) // 2}) px, '
                              f'got {self.augment_shift}')

@@ -344,6 +344,15 @@ class EpisodeDataset(Dataset):
                 kept.append(dataclasses.replace(ep, joints=ep.joints[keep], actions=ep.actions[keep],
                                                 images=ep.images[keep]))
             episodes = kept
+        self.trimmed_hold_steps = 0
+        if config.final_hold_keep is not None:
+            kept = []
+            for ep in episodes:
+                end = min(len(ep), final_hold_start(ep.joints, ep.actions) + config.final_hold_keep)
+                self.trimmed_hold_steps += len(ep) - end
+                kept.append(dataclasses.replace(ep, joints=ep.joints[:end], actions=ep.actions[:end],
+                                                images=ep.images[:end]))
+            episodes = kept
         self.normalizer = normalizer or Normalizer.fit([e.joints for e in episodes], [e.actions for e in episodes],
                                                        config.valve_dead_zone)
         if self.normalizer.state_dim != config.state_dim or self.normalizer.action_dim != config.action_dim:
@@ -404,17 +413,10 @@ def pause_steps(joints: np.ndarray, actions: np.ndarray, dt: float = 0.1, still_
     difference of the joint positions), and which does not reach the last step (standing still at the end is
     the task's outcome, and is kept).
     """
-    joints = np.asarray(joints, dtype=np.float64)
-    actions = np.asarray(actions, dtype=np.float64)
-    n = len(actions)
+    idle = _idle_steps(joints, actions, dt, still_speed)
+    n = len(idle)
     if n < 3:
         return np.zeros(n, dtype=bool)
-    same = np.ones(n, dtype=bool)
-    same[1:] = np.all(actions[1:] == actions[:-1], axis=1)
-    speed = np.zeros_like(joints)
-    speed[1:-1] = (joints[2:] - joints[:-2]) / (2 * dt)
-    speed[0], speed[-1] = (joints[1] - joints[0]) / dt, (joints[-1] - joints[-2]) / dt
-    idle = same & np.all(np.abs(speed) < still_speed, axis=1)
     out = np.zeros(n, dtype=bool)
     start = None
     for t in range(n + 1):
@@ -427,8 +429,38 @@ def pause_steps(joints: np.ndarray, actions: np.ndarray, dt: float = 0.1, still_
     return out
 
 
+def final_hold_start(joints: np.ndarray, actions: np.ndarray, dt: float = 0.1,
+                     still_speed: float = PAUSE_STILL_SPEED) -> int:
+    """First step of the episode's final hold: the trailing run of steps in which every joint moves slower than
+    ``still_speed``; ``len(actions)`` when the episode ends moving. Unlike ``pause_steps`` the action may change:
+    an operator's hand trembles on a released lever inside the valves' dead zone, which moves nothing."""
+    still = _idle_steps(joints, actions, dt, still_speed, same_action=False)
+    start = len(still)
+    while start > 0 and still[start - 1]:
+        start -= 1
+    return start
+
+
 # ----------------------------------------------------------------------------------------------------------
 # helpers
+
+
+def _idle_steps(joints: np.ndarray, actions: np.ndarray, dt: float, still_speed: float,
+                same_action: bool = True) -> np.ndarray:
+    """(T,) bool: every joint is slower than ``still_speed`` and (``same_action``) the action equals the step
+    before's."""
+    joints = np.asarray(joints, dtype=np.float64)
+    actions = np.asarray(actions, dtype=np.float64)
+    n = len(actions)
+    if n < 3:
+        return np.zeros(n, dtype=bool)
+    same = np.ones(n, dtype=bool)
+    same[1:] = np.all(actions[1:] == actions[:-1], axis=1)
+    speed = np.zeros_like(joints)
+    speed[1:-1] = (joints[2:] - joints[:-2]) / (2 * dt)
+    speed[0], speed[-1] = (joints[1] - joints[0]) / dt, (joints[-1] - joints[-2]) / dt
+    still = np.all(np.abs(speed) < still_speed, axis=1)
+    return same & still if same_action else still
 
 
 def _check_finite(path: Path, topic: str, values: np.ndarray, what: str, tolerance: float | None) -> None:

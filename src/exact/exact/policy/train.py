@@ -264,9 +264,12 @@ def train(config: PolicyConfig | str | Path | None, task: str, data: str | Path 
                                           normalizer=ckpt.normalizer if ckpt is not None else None)
         val_set = ds_mod.EpisodeDataset(episodes[-1:], cfg, normalizer=train_set.normalizer)
         if cfg.drop_pauses and dist_info.rank == 0:
-            total = len(train_set) + train_set.dropped_pause_steps
+            total = len(train_set) + train_set.dropped_pause_steps + train_set.trimmed_hold_steps
             print(f'exact train: drop_pauses: trained without {train_set.dropped_pause_steps} of {total} steps '
                   f'(operator pauses); validation without {val_set.dropped_pause_steps}', file=sys.stderr)
+        if cfg.final_hold_keep is not None and dist_info.rank == 0:
+            print(f'exact train: final_hold_keep {cfg.final_hold_keep}: trained without {train_set.trimmed_hold_steps} '
+                  f'steps of final holds; validation without {val_set.trimmed_hold_steps}', file=sys.stderr)
         del episodes
         load_time = time.perf_counter() - load_start
 
@@ -412,6 +415,7 @@ def train(config: PolicyConfig | str | Path | None, task: str, data: str | Path 
             'action_mode': cfg.action_mode, 'train_episodes': train_set.names, 'val_episode': val_set.names[0],
             'train_samples': len(train_set), 'val_samples': len(val_set),
             'dropped_pause_steps': {'train': train_set.dropped_pause_steps, 'val': val_set.dropped_pause_steps},
+            'trimmed_hold_steps': {'train': train_set.trimmed_hold_steps, 'val': val_set.trimmed_hold_steps},
             'image_cache_mib': (train_set.image_bytes + val_set.image_bytes) / 2**20,
             'first': {k: float(np.mean(history[k][:first])) for k in ('loss', 'l1', 'kl')},
             'final': {k: float(np.mean(history[k][-window:])) for k in ('loss', 'l1', 'kl')},
