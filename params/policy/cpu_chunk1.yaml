@@ -13,6 +13,7 @@ action_dim: 4
 chunk_size: 1              # single-step behaviour cloning: the chunk-1 baseline of exact eval --baselines
 valve_dead_zone: [0.22, 0.15, 0.18, 0.20]  # realistic plant: ValveMap.probe onsets (exact/policy/normalize.py); joint tasks drop it
 drop_pauses: true          # train without the operator's pauses (exact/policy/config.py)
+final_hold_keep: null      # steps of the final hold kept (null: all); tried 5 on reach: 13/20 vs 12/20, not kept
 augment_shift: 0           # [px] random image shift while training: tried 4, worse on reach (README)
 augment_state_noise: 0.0   # joint-input noise while training [normalised]: tried 0.1, worse on reach
 

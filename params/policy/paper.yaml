@@ -14,6 +14,7 @@ action_dim: 4              # one action per joint
 chunk_size: 30             # Table II: 30 steps = 3 s at 10 Hz
 valve_dead_zone: null      # null: raw valve counts, as the paper
 drop_pauses: false          # true: train without the operator's pauses (exact/policy/config.py)
+final_hold_keep: null       # null: the whole final hold, as the paper
 augment_shift: 0            # no training-time augmentation in the paper
 augment_state_noise: 0.0
 
