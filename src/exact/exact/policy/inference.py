@@ -137,3 +137,48 @@ class PolicyRunner:
         if joints.shape != (self.config.state_dim,) or not np.all(np.isfinite(joints)):
             raise ValueError(f'joints: expected {self.config.state_dim} finite values [rad], got {joints!r}')
         return joints
+
+
+#: Config fields every member of a ``PolicyAverage`` must share (what it sees, what it outputs, and how).
+AVERAGE_SHARED: tuple[str, ...] = ('image_streams', 'image_height', 'image_width', 'action_mode', 'state_dim',
+                                   'action_dim', 'chunk_size', 'valve_dead_zone')
+
+
+class PolicyAverage(PolicyRunner):
+    """Several trained policies of the same task run as one: each step's chunk is the mean of the members' chunks
+    in the action space (the effective lever where they learned that), then ensembled and decoded once.
+
+    Trainings from 7 demonstrations differ a lot from one run to the next (reach: 0 to 13 of the same 20 starts);
+    averaging their chunks cancels what each run got wrong on its own. Members' normalisation statistics may
+    differ (each is applied to its own model); what they consume and output (``AVERAGE_SHARED``) must not.
+
+    Args:
+        members: PolicyRunners of the members (their ensemblers are not used).
+        ensembler: As ``PolicyRunner``; default from the first member's config.
+    """
+
+    def __init__(self, members: list[PolicyRunner], ensembler: TemporalEnsembler | None = None) -> None:
+        if not members:
+            raise ValueError('PolicyAverage: no members')
+        first = members[0]
+        for i, m in enumerate(members[1:], 1):
+            diffs = [f'{f}: {getattr(first.config, f)!r} vs {getattr(m.config, f)!r}' for f in AVERAGE_SHARED
+                     if getattr(first.config, f) != getattr(m.config, f)]
+            if diffs:
+                raise ValueError(f'PolicyAverage: member {i} differs from member 0: ' + '; '.join(diffs))
+        self.members = list(members)
+        super().__init__(first.model, first.normalizer, ensembler=ensembler, device=str(first.device),
+                         autocast=first.autocast, resize=first.resize)
+
+    @classmethod
+    def from_checkpoints(cls, paths: list[str | Path], expected: PolicyConfig | Mapping[str, Any] | None = None,
+                         device: str | None = None, **kwargs: Any) -> PolicyAverage:
+        """Load every checkpoint of ``paths`` (each checked against ``expected``); ``kwargs`` go to each member."""
+        return cls([PolicyRunner.from_checkpoint(p, expected=expected, device=device, **kwargs) for p in paths])
+
+    def predict_chunk(self, joints: np.ndarray, images: Mapping[str, np.ndarray], decode: bool = True) -> np.ndarray:
+        start = time.perf_counter()
+        chunk = np.mean([m.predict_chunk(joints, images, decode=False) for m in self.members], axis=0)  # (K, A)
+        self.last_forward_s = time.perf_counter() - start
+        self.forward_times_s.append(self.last_forward_s)
+        return self.normalizer.decode_action(chunk) if decode else chunk
