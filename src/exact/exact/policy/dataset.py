@@ -341,8 +341,7 @@ class EpisodeDataset(Dataset):
             for ep in episodes:
                 keep = ~pause_steps(ep.joints, ep.actions)
                 self.dropped_pause_steps += int((~keep).sum())
-                kept.append(dataclasses.replace(ep, joints=ep.joints[keep], actions=ep.actions[keep],
-                                                images=ep.images[keep]))
+                kept.append(_steps(ep, keep))
             episodes = kept
         self.trimmed_hold_steps = 0
         if config.final_hold_keep is not None:
@@ -350,8 +349,7 @@ class EpisodeDataset(Dataset):
             for ep in episodes:
                 end = min(len(ep), final_hold_start(ep.joints, ep.actions) + config.final_hold_keep)
                 self.trimmed_hold_steps += len(ep) - end
-                kept.append(dataclasses.replace(ep, joints=ep.joints[:end], actions=ep.actions[:end],
-                                                images=ep.images[:end]))
+                kept.append(_steps(ep, slice(0, end)))
             episodes = kept
         self.normalizer = normalizer or Normalizer.fit([e.joints for e in episodes], [e.actions for e in episodes],
                                                        config.valve_dead_zone)
@@ -443,6 +441,11 @@ def final_hold_start(joints: np.ndarray, actions: np.ndarray, dt: float = 0.1,
 
 # ----------------------------------------------------------------------------------------------------------
 # helpers
+
+
+def _steps(ep: EpisodeArrays, index: np.ndarray | slice) -> EpisodeArrays:
+    """The episode restricted to the steps ``index`` selects (joints, actions and frames alike)."""
+    return dataclasses.replace(ep, joints=ep.joints[index], actions=ep.actions[index], images=ep.images[index])
 
 
 def _idle_steps(joints: np.ndarray, actions: np.ndarray, dt: float, still_speed: float,
