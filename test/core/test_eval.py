@@ -245,3 +245,31 @@ def test_wrong_checkpoint_for_the_data_gives_a_clear_error(bags, checkpoints, tm
         evaluate(tmp_path / 'missing.pt', bags, episodes=0, report=False)
     with pytest.raises(ValueError, match='chunk_size: checkpoint has 6, caller expects 1'):
         evaluate(checkpoints['act'], bags, episodes=0, baseline_chunk1=checkpoints['act'], report=False)
+
+
+def test_several_checkpoints_are_evaluated_as_one_averaged_policy(bags, checkpoints, normalizer, tmp_path, capsys):
+    act = checkpoints['act']
+    single = evaluate(act, bags, episodes=0, report=False, out_dir=tmp_path / 'single')
+    twice = evaluate([act, act], bags, episodes=0, report=False, out_dir=tmp_path / 'twice')
+    # the mean of two identical members is that member: the same actions, hence the same offline numbers
+    assert twice['offline']['act']['action_l1_normalised'] == pytest.approx(
+        single['offline']['act']['action_l1_normalised'], rel=1e-9)
+    assert twice['checkpoints'] == [str(act), str(act)] and twice['rows'][0]['label'] == 'ACT (average of 2)'
+    assert not twice['held_out_seen_in_training']
+    # a member trained on the held-out episode makes the offline protocol no test (said in the metrics)
+    other = make_checkpoint(tmp_path / 'other.pt', tiny_config(), normalizer, zero_head=True,
+                            train_episodes=['episode_001'], val_episode='episode_000')
+    rc = cli.main(['eval', '--checkpoint', str(act), str(other), '--data', str(bags), '--episodes', '0',
+                   '--out', str(tmp_path / 'mixed'), '--json', '--threads', '1', '--no-progress'])
+    out = capsys.readouterr()
+    mixed = json.loads(out.out)
+    assert rc == 0 and mixed['held_out_episode'] == 'episode_001' and mixed['held_out_seen_in_training']
+    assert 'member averaged with it' in out.err
+    assert mixed['offline']['act']['action_l1_normalised'] != pytest.approx(
+        single['offline']['act']['action_l1_normalised'], rel=1e-6)
+    assert sorted(mixed['train_episodes']) == ['episode_000', 'episode_001']
+    with pytest.raises(EvalError, match=r'dig\.pt: .*trained for task'):
+        evaluate([act, checkpoints['dig']], bags, episodes=0, report=False)
+    wide = make_checkpoint(tmp_path / 'wide.pt', tiny_config(chunk_size=4), normalizer)
+    with pytest.raises(EvalError, match=r'wide\.pt: cannot be averaged with .*chunk_size 4 \(first: 6\)'):
+        evaluate([act, wide], bags, episodes=0, report=False)

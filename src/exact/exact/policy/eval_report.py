@@ -357,6 +357,7 @@ def write_html(path: str | Path, metrics: dict[str, Any], figure_dir: str | Path
     info = [
         ('task', m['task']), ('checkpoint', f'{m["checkpoint"]} (step {m["checkpoint_step"]}, '
                                             f'{m["checkpoint_revision"]})'),
+        *([('averaged with', ', '.join(m['checkpoints'][1:]))] if len(m.get('checkpoints', [])) > 1 else []),
         ('offline episode', f'{m["held_out_episode"]}' + (' (USED IN TRAINING: not a test)'
                                                           if m['held_out_seen_in_training'] else ' (held out)')),
         ('training episodes', ', '.join(m['train_episodes']) or '-'),

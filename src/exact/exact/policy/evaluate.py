@@ -3,6 +3,7 @@
     exact eval --checkpoint runs/reach --data bags/reach                       # offline + 50 closed-loop episodes
     exact eval --checkpoint runs/dig_dump --data bags/dig_dump --baselines --baseline-chunk1 runs/dd_c1/checkpoint.pt
     exact eval --checkpoint runs/reach/best.pt --data bags/reach --episodes 0 --json   # offline protocol only
+    exact eval --checkpoint runs/reach_a runs/reach_b runs/reach_c --data bags/reach   # three trainings averaged
 
 Two protocols (``exact.policy.eval_protocols``), every row of the comparison on the same data and start states:
 
@@ -20,7 +21,8 @@ Rows: ``act`` (the checkpoint as configured); with ``--baselines`` also ACT with
 (``--baseline-chunk1``, trained with ``params/policy/cpu_chunk1.yaml``) and the proposed change against ACT's
 smoothing of fast valve commands, an execution horizon of a third of the chunk (``default_change``,
 ``exact.policy.eval_execution``);
-``--execution SPEC`` adds rows for further executions of the same checkpoint.
+``--execution SPEC`` adds rows for further executions of the same checkpoint. Several ``--checkpoint`` runs are
+averaged into one policy (``exact.policy.inference.PolicyAverage``) in every ACT row.
 
 Outputs in ``--out`` (default ``RUN/eval``): ``eval_metrics.json``, ``report.html`` (self-contained) and the
 PNGs it shows (``actions_offline.png``, ``joints_offline.png``, ``trajectory_offline.png``,
@@ -66,21 +68,28 @@ class Row:
     Attributes:
         name: Key in the metrics ('act', 'act_no_ensembling', 'bc_chunk1', 'act_horizon_h10', ...).
         label: Human-readable name.
-        checkpoint: The loaded checkpoint.
+        checkpoint: The loaded checkpoint (the first member of an average).
         execution: How its chunks are executed.
+        members: Further checkpoints averaged with ``checkpoint`` (``exact.policy.inference.PolicyAverage``).
     """
 
     name: str
     label: str
     checkpoint: Checkpoint
     execution: Execution
+    members: tuple[Checkpoint, ...] = ()
 
     def runner(self, device: str | None = None) -> Any:
-        """A fresh ``PolicyRunner`` for this row (resizing images of another size, as the dataset does)."""
-        from exact.policy.inference import PolicyRunner
+        """A fresh ``PolicyRunner`` for this row (resizing images of another size, as the dataset does); a
+        ``PolicyAverage`` of all members when the row has several."""
+        from exact.policy.inference import PolicyAverage, PolicyRunner
 
         cfg = self.checkpoint.config
         ensembler = self.execution.build(cfg.chunk_size, cfg.temporal_ensemble_m, cfg.temporal_ensemble_mode)
+        if self.members:
+            runners = [PolicyRunner(c.model, c.normalizer, device=device, resize=True)
+                       for c in (self.checkpoint, *self.members)]
+            return PolicyAverage(runners, ensembler=ensembler)
         return PolicyRunner(self.checkpoint.model, self.checkpoint.normalizer, ensembler=ensembler, device=device,
                             resize=True)
 
@@ -95,8 +104,9 @@ class Row:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``exact eval``."""
-    parser.add_argument('--checkpoint', required=True, metavar='RUN', help='run directory (its checkpoint.pt) or '
-                        'a checkpoint file')
+    parser.add_argument('--checkpoint', required=True, nargs='+', metavar='RUN', help='run directory (its '
+                        'checkpoint.pt) or a checkpoint file; several: their chunks averaged as one policy '
+                        '(PolicyAverage), the first one\'s held-out episode and statistics used')
     parser.add_argument('--data', required=True, nargs='+', metavar='DIR', help='the bags the policy was trained '
                         'on (the held-out one is evaluated offline)')
     parser.add_argument('--out', metavar='DIR', help='output directory (default: RUN/eval)')
@@ -169,7 +179,7 @@ def _resolution(text: str) -> tuple[int, int]:
 # evaluation
 
 
-def evaluate(checkpoint: str | Path, data: str | Path | Sequence[str | Path], *, out_dir: str | Path | None = None,
+def evaluate(checkpoint: str | Path | Sequence[str | Path], data: str | Path | Sequence[str | Path], *, out_dir: str | Path | None = None,
              task: str | None = None, episode: str | None = None, valve_model: str | Path | None = None,
              episodes: int = 50, seed_base: int = 1_000_000, baselines: bool = False,
              baseline_chunk1: str | Path | None = None, executions: Sequence[str] = (), plant: str = 'realistic',
@@ -180,7 +190,9 @@ def evaluate(checkpoint: str | Path, data: str | Path | Sequence[str | Path], *,
     """Evaluate a checkpoint on its data by both protocols; write the metrics JSON, figures and report.
 
     Args:
-        checkpoint: Run directory (``checkpoint.pt`` in it) or checkpoint file.
+        checkpoint: Run directory (``checkpoint.pt`` in it) or checkpoint file; a list of several: every row of
+            ACT runs them as one ``PolicyAverage`` (the first gives the held-out episode, the output directory
+            and the normalisation of the offline metrics; all must be of the same task and fit together).
         data: Bags / directories of bags the policy was trained on (with the held-out episode).
         out_dir: Output directory (default: ``eval`` next to the checkpoint).
         task: Task; default the checkpoint's (``extra['task']``, written by the trainer); must agree with it.
@@ -220,10 +232,14 @@ def evaluate(checkpoint: str | Path, data: str | Path | Sequence[str | Path], *,
     wall = time.perf_counter()
     if threads:
         torch.set_num_threads(int(threads))
-    ckpt_path = resolve_checkpoint(checkpoint)
+    paths = [checkpoint] if isinstance(checkpoint, (str, Path)) else list(checkpoint)
+    if not paths:
+        raise EvalError('checkpoint: none given')
+    ckpt_path = resolve_checkpoint(paths[0])
     ckpt = load_checkpoint(ckpt_path, device=device)
     cfg = ckpt.config
     task = _resolve_task(ckpt, task)
+    members = tuple(_member(resolve_checkpoint(p), ckpt, task, device) for p in paths[1:])
     expected_mode = ds.TASK_ACTION_MODE[task]
     if cfg.action_mode != expected_mode:
         _note(f'{ckpt_path}: action_mode {cfg.action_mode!r} differs from task {task}\'s {expected_mode!r}; '
@@ -234,10 +250,11 @@ def evaluate(checkpoint: str | Path, data: str | Path | Sequence[str | Path], *,
                                   jpeg_quality=jpeg_quality, max_steps=max_steps, still_s=still_s)
 
     # --- rows --------------------------------------------------------------------------------------------
-    rows = [Row('act', 'ACT', ckpt, Execution('ensemble' if baselines else 'config'))]
+    act = f'ACT (average of {1 + len(members)})' if members else 'ACT'
+    rows = [Row('act', act, ckpt, Execution('ensemble' if baselines else 'config'), members)]
     specs = [parse_execution(s) for s in executions]
     if baselines:
-        rows.append(Row('act_no_ensembling', 'ACT, ensembling off', ckpt, Execution('off')))
+        rows.append(Row('act_no_ensembling', f'{act}, ensembling off', ckpt, Execution('off'), members))
         specs = [default_change(cfg.chunk_size), *specs]
     if baseline_chunk1 is not None:
         c1_path = resolve_checkpoint(baseline_chunk1)
@@ -252,11 +269,11 @@ def evaluate(checkpoint: str | Path, data: str | Path | Sequence[str | Path], *,
         spec.build(cfg.chunk_size, cfg.temporal_ensemble_m, cfg.temporal_ensemble_mode)  # checks the horizon
         name = f'act_{spec.slug}'
         if name not in {r.name for r in rows}:
-            rows.append(Row(name, f'ACT, {spec.spec}', ckpt, spec))
+            rows.append(Row(name, f'{act}, {spec.spec}', ckpt, spec, members))
 
     # --- data ----------------------------------------------------------------------------------------------
     bags = bagio.bag_paths(data)
-    held, train_bags, seen = _held_out(bags, ckpt, episode)
+    held, train_bags, seen = _held_out(bags, ckpt, episode, members)
     try:
         arrays = ds.load_episode_arrays(held, cfg, min_steps=2, task=task)
     except ds.DatasetError as exc:
@@ -345,7 +362,8 @@ def evaluate(checkpoint: str | Path, data: str | Path | Sequence[str | Path], *,
 
     unit = 'counts' if cfg.action_mode == 'valve' else 'rad'
     metrics: dict[str, Any] = {
-        'format': FORMAT, 'task': task, 'checkpoint': str(ckpt_path), 'checkpoint_step': ckpt.step,
+        'format': FORMAT, 'task': task, 'checkpoint': str(ckpt_path),
+        'checkpoints': [str(ckpt_path), *(str(m.path) for m in members)], 'checkpoint_step': ckpt.step,
         'checkpoint_revision': ckpt.revision, 'data': [str(b) for b in bags], 'held_out_episode': held.name,
         'held_out_seen_in_training': seen, 'train_episodes': [b.name for b in train_bags],
         'image_streams': list(cfg.image_streams), 'image_size': [cfg.image_height, cfg.image_width],
@@ -353,6 +371,7 @@ def evaluate(checkpoint: str | Path, data: str | Path | Sequence[str | Path], *,
         'joints': list(JOINT_NAMES), 'chunk_size': cfg.chunk_size, 'dt_s': dt,
         'valve_model': model_name, 'hf_cutoff_hz': em.HF_CUTOFF_HZ,
         'rows': [{'name': r.name, 'label': r.label, 'checkpoint': str(r.checkpoint.path), 'execution': r.execution.spec,
+                  'members': [str(r.checkpoint.path), *(str(m.path) for m in r.members)],
                   'description': r.describe(), 'chunk_size': r.checkpoint.config.chunk_size} for r in rows],
         'offline': offline_metrics,
         'closed_loop': {k: v for k, v in closed_info.items() if not k.startswith('_')},
@@ -411,12 +430,30 @@ def _resolve_task(ckpt: Checkpoint, task: str | None) -> str:
     return task
 
 
-def _held_out(bags: list[Path], ckpt: Checkpoint, episode: str | None) -> tuple[Path, list[Path], bool]:
-    """(offline bag, training bags, whether the offline bag was among the checkpoint's training episodes)."""
+def _member(path: Path, first: Checkpoint, task: str, device: str) -> Checkpoint:
+    """Load a further member of an averaged policy; it must be of ``task`` and fit ``first`` (AVERAGE_SHARED)."""
+    from exact.policy.checkpoint import load_checkpoint
+    from exact.policy.inference import AVERAGE_SHARED
+
+    member = load_checkpoint(path, device=device)
+    _resolve_task(member, task)
+    diffs = [f'{f} {getattr(member.config, f)!r} (first: {getattr(first.config, f)!r})' for f in AVERAGE_SHARED
+             if getattr(member.config, f) != getattr(first.config, f)]
+    if diffs:
+        raise EvalError(f'{path}: cannot be averaged with {first.path}: ' + '; '.join(diffs))
+    return member
+
+
+def _held_out(bags: list[Path], ckpt: Checkpoint, episode: str | None,
+              members: Sequence[Checkpoint] = ()) -> tuple[Path, list[Path], bool]:
+    """(offline bag, training bags, whether the offline bag was among the training episodes of the checkpoint
+    or of any member averaged with it)."""
     from exact.policy.dataset import split_episodes
 
     names = [b.name for b in bags]
     trained = list(ckpt.extra.get('train_episodes') or [])
+    for m in members:
+        trained += [n for n in (m.extra.get('train_episodes') or []) if n not in trained]
     if episode is None and ckpt.extra.get('val_episode') in names:
         episode = ckpt.extra['val_episode']
     elif episode is None and ckpt.extra.get('val_episode') is not None:
@@ -430,7 +467,8 @@ def _held_out(bags: list[Path], ckpt: Checkpoint, episode: str | None) -> tuple[
         train, held = split_episodes(bags, episode)
     seen = held.name in trained
     if seen:
-        _note(f'{held.name}: this episode was used for TRAINING {ckpt.path}; the offline numbers are not a test')
+        who = f'{ckpt.path} or a member averaged with it' if members else str(ckpt.path)
+        _note(f'{held.name}: this episode was used for TRAINING {who}; the offline numbers are not a test')
     if trained:
         train = [b for b in bags if b.name in trained]
     return held, train, seen
@@ -585,7 +623,9 @@ def format_table(metrics: dict[str, Any]) -> str:
     """The comparison as a text table (what ``exact eval`` prints)."""
     head = (f'{"row":<24}{"L1 (norm)":>10}{"joint RMSE":>11}{">1Hz spec":>10}{">1Hz track":>11}{"success":>9}'
             f'{"CL >1Hz spec":>13}{"step p50/p99 [ms]":>19}')
-    lines = [f'{metrics["task"]}: {metrics["checkpoint"]} on {metrics["held_out_episode"]} (offline) and '
+    more = len(metrics.get('checkpoints', [])) - 1
+    name = metrics['checkpoint'] + (f' averaged with {more} more' if more > 0 else '')
+    lines = [f'{metrics["task"]}: {name} on {metrics["held_out_episode"]} (offline) and '
              f'{metrics["closed_loop"]["config"]["episodes"]} start states (closed loop)', head]
     for r in metrics['table']:
         ok = '-' if r['success_rate'] is None else f'{r["successes"]}/{r["episodes"]}'
