@@ -179,7 +179,8 @@ def _resolution(text: str) -> tuple[int, int]:
 # evaluation
 
 
-def evaluate(checkpoint: str | Path | Sequence[str | Path], data: str | Path | Sequence[str | Path], *, out_dir: str | Path | None = None,
+def evaluate(checkpoint: str | Path | Sequence[str | Path], data: str | Path | Sequence[str | Path], *,
+             out_dir: str | Path | None = None,
              task: str | None = None, episode: str | None = None, valve_model: str | Path | None = None,
              episodes: int = 50, seed_base: int = 1_000_000, baselines: bool = False,
              baseline_chunk1: str | Path | None = None, executions: Sequence[str] = (), plant: str = 'realistic',
