@@ -9,6 +9,7 @@ image_height: 96           # [px] 480x640 images area-resized to 96x128 (3x4 = 1
 image_width: 128           # [px]
 action_mode: valve         # valve [counts] or joint [rad]
 state_dim: 4               # swing, boom, stick, bucket positions [rad]
+tip_input: false           # also feed the bucket tip position from forward kinematics (exact/policy/features.py)
 action_dim: 4
 chunk_size: 1              # single-step behaviour cloning: the chunk-1 baseline of exact eval --baselines
 valve_dead_zone: [0.22, 0.15, 0.18, 0.20]  # realistic plant: ValveMap.probe onsets (exact/policy/normalize.py); joint tasks drop it

@@ -10,6 +10,7 @@ image_height: 480          # [px] paper input size 480x640x3 (300 tokens per str
 image_width: 640           # [px]
 action_mode: valve         # valve: actions are valve commands [counts] (reach, dig_dump); joint: joint targets [rad] (dig_dump_return)
 state_dim: 4               # swing, boom, stick, bucket positions [rad]
+tip_input: false           # also feed the bucket tip position from forward kinematics (exact/policy/features.py)
 action_dim: 4              # one action per joint
 chunk_size: 30             # Table II: 30 steps = 3 s at 10 Hz
 valve_dead_zone: null      # null: raw valve counts, as the paper

@@ -159,7 +159,7 @@ def test_parse_execution_specs_and_errors():
     assert parse_execution('config').build(30, 0.01, 'off').mode == 'off'
     assert 'every 10 steps, ensemble 3 chunks' in parse_execution('horizon:h=10').describe(30, 0.01, 'ensemble')
     for bad, match in (('jitter', 'unknown kind'), ('horizon', 'needs h'), ('horizon:h=2.5', 'whole number'),
-                       ('off:m=1', 'not valid'), ('ensemble:m=-1', 'm must be >= 0'), ('horizon:x=1', 'expected'),
+                       ('off:m=1', 'not valid'), ('ensemble:m=nan', 'finite'), ('horizon:x=1', 'expected'),
                        ('horizon:h=a', 'not a number')):
         with pytest.raises(ValueError, match=match):
             parse_execution(bad)

@@ -24,7 +24,7 @@ def random_chunks(rng, steps=40, k=7, dim=4):
     return chunks
 
 
-@pytest.mark.parametrize('m', [0.0, 0.01, 0.5])
+@pytest.mark.parametrize('m', [0.0, 0.01, 0.5, -1.0, -0.1])
 def test_ensemble_matches_offline_reference(m):
     rng = np.random.default_rng(1)
     chunks = random_chunks(rng)
@@ -90,7 +90,8 @@ def test_bad_chunks_and_arguments_are_rejected():
     ens.update(np.ones((4, 4)))
     with pytest.raises(ValueError, match='action dim changed'):
         ens.update(np.ones((4, 3)))
-    for kwargs in ({'chunk_size': 0}, {'chunk_size': 3, 'm': -0.1}, {'chunk_size': 3, 'mode': 'mean'}):
+    for kwargs in ({'chunk_size': 0}, {'chunk_size': 3, 'm': float('nan')}, {'chunk_size': 30, 'm': -25.0},
+                   {'chunk_size': 3, 'mode': 'mean'}):
         with pytest.raises(ValueError):
             TemporalEnsembler(**kwargs)
 

@@ -50,7 +50,7 @@ class ACTOutput:
 class ACT(nn.Module):
     """Action Chunking with Transformers over joints and several image streams.
 
-    Inputs are normalised (see ``exact.policy.normalize``): state (B, state_dim), images (B, N, 3, H, W) in the
+    Inputs are normalised (see ``exact.policy.normalize``): state (B, state_input_dim), images (B, N, 3, H, W) in the
     order of ``config.image_streams``, actions (B, K, action_dim), action_is_pad (B, K) bool, True = padded.
     """
 
@@ -62,7 +62,7 @@ class ACT(nn.Module):
         self.backbone = backbone
         self.position_encoding = position_encoding
         self.transformer = transformer
-        self.state_proj = nn.Linear(config.state_dim, dim)
+        self.state_proj = nn.Linear(config.state_input_dim, dim)
         self.latent_proj = nn.Linear(config.latent_dim, dim)
         self.extra_pos = nn.Embedding(2, dim)  # latent and state tokens
         self.stream_embed = nn.Embedding(config.num_streams, dim)  # camera identity
@@ -71,7 +71,7 @@ class ACT(nn.Module):
         self.cvae_encoder = cvae_encoder
         if cvae_encoder is not None:
             self.cls_embed = nn.Embedding(1, dim)
-            self.cvae_state_proj = nn.Linear(config.state_dim, dim)
+            self.cvae_state_proj = nn.Linear(config.state_input_dim, dim)
             self.cvae_action_proj = nn.Linear(config.action_dim, dim)
             self.latent_head = nn.Linear(dim, 2 * config.latent_dim)
             self.register_buffer('cvae_pos', sinusoid_table_1d(2 + config.chunk_size, dim)[None],
@@ -157,8 +157,8 @@ class ACT(nn.Module):
     def _check_inputs(self, state: torch.Tensor, images: torch.Tensor, actions: torch.Tensor | None,
                       action_is_pad: torch.Tensor | None) -> None:
         cfg = self.config
-        if state.dim() != 2 or state.shape[1] != cfg.state_dim:
-            raise ValueError(f'state: expected (B, {cfg.state_dim}), got {tuple(state.shape)}')
+        if state.dim() != 2 or state.shape[1] != cfg.state_input_dim:
+            raise ValueError(f'state: expected (B, {cfg.state_input_dim}), got {tuple(state.shape)}')
         want = (state.shape[0], cfg.num_streams, 3, cfg.image_height, cfg.image_width)
         if not images.is_floating_point():
             raise ValueError(f'images: expected normalised floats (exact.policy.normalize.images_to_tensor), '

@@ -49,7 +49,7 @@ def main(argv: list[str] | None = None) -> None:
     print(f'{args.config}: streams {list(config.image_streams)}, {config.image_height}x{config.image_width}, '
           f'{count_parameters(model):,} parameters (backbone {count_parameters(model.backbone):,}), '
           f'{config.tokens_per_stream * config.num_streams + 2} encoder tokens, threads {torch.get_num_threads()}')
-    state = torch.randn(1, config.state_dim)
+    state = torch.randn(1, config.state_input_dim)
     images = torch.randn(1, config.num_streams, 3, config.image_height, config.image_width)
     model.eval()
     for label, channels_last, bf16 in (('fp32', False, False), ('fp32 channels_last', True, False),
@@ -67,7 +67,7 @@ def main(argv: list[str] | None = None) -> None:
         model.train()
         batch = config.batch_size
         optimizer = build_optimizer(model, config)
-        s = torch.randn(batch, config.state_dim)
+        s = torch.randn(batch, config.state_input_dim)
         im = torch.randn(batch, config.num_streams, 3, config.image_height, config.image_width)
         act = torch.randn(batch, config.chunk_size, config.action_dim)
         pad = torch.zeros(batch, config.chunk_size, dtype=torch.bool)

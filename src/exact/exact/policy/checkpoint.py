@@ -82,9 +82,10 @@ def save_checkpoint(path: str | Path, model: ACT, normalizer: Normalizer, step: 
     path = Path(path)
     config = model.config
     _check_plain(dict(extra or {}), 'extra')
-    if normalizer.state_dim != config.state_dim or normalizer.action_dim != config.action_dim:
+    if normalizer.state_dim != config.state_input_dim or normalizer.action_dim != config.action_dim:
         raise ValueError(f'save_checkpoint: normalizer dims ({normalizer.state_dim}, {normalizer.action_dim}) do '
-                         f'not match config state_dim {config.state_dim}, action_dim {config.action_dim}')
+                         f'not match the config\'s state input {config.state_input_dim}, action_dim '
+                         f'{config.action_dim}')
     payload = {
         'format': FORMAT,
         'config': config.to_dict(),
@@ -167,9 +168,9 @@ def load_checkpoint(path: str | Path, expected: PolicyConfig | Mapping[str, Any]
         normalizer = Normalizer.from_dict(data['normalizer'], where=f'{path}:normalizer')
     except ValueError as exc:
         raise CheckpointError(str(exc)) from exc
-    if normalizer.state_dim != config.state_dim or normalizer.action_dim != config.action_dim:
+    if normalizer.state_dim != config.state_input_dim or normalizer.action_dim != config.action_dim:
         raise CheckpointError(f'{path}: normalizer dims ({normalizer.state_dim}, {normalizer.action_dim}) do not '
-                              f'match config ({config.state_dim}, {config.action_dim})')
+                              f'match config ({config.state_input_dim}, {config.action_dim})')
     model = build_act(config, load_backbone_weights=False)
     try:
         model.load_state_dict(data['model'], strict=True)

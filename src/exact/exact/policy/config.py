@@ -13,6 +13,7 @@ Fields are grouped as: inputs/outputs, transformer, CVAE and loss, backbone, opt
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -49,6 +50,11 @@ class PolicyConfig:
         action_mode: 'valve' (actions are valve commands [counts], paper tasks reach and dig_dump) or 'joint'
             (actions are target joint positions [rad], task dig_dump_return).
         state_dim: Length of the joint-state input (swing, boom, stick, bucket positions [rad]).
+        tip_input: Also feed the bucket tip position (x, y, z [m], base frame) computed from the joints by the
+            machine's forward kinematics (``exact.policy.features``): no new information, but the same target
+            (a cone top, a dump point) is one point in tip space while the demonstrations reach it with
+            different joint combinations (bucket pitch varies by 0.3 rad between reach demonstrations).
+            ``state_input_dim`` = state_dim + 3 then. The paper feeds the joints alone (False).
         action_dim: Length of one action (one value per joint).
         chunk_size: Number of future actions predicted per query (k in ACT; 30 steps = 3 s at 10 Hz).
         valve_dead_zone: Valve mode only: per-joint dead zone of the valves [fraction of full deflection], e.g.
@@ -115,7 +121,9 @@ class PolicyConfig:
         seed: Seed of every random generator the trainer uses (initialisation, sampling, dropout).
 
     Inference:
-        temporal_ensemble_m: Decay m of the ensemble weights w_i = exp(-m * i), i = 0 the oldest prediction.
+        temporal_ensemble_m: Decay m of the ensemble weights w_i = exp(-m * i), i = 0 the oldest prediction: ACT's
+            0.01 weighs older predictions (slightly) more; m < 0 weighs the newest more (-1: nearly the newest
+            chunk alone, see the README's policy section for what this does to reach).
         temporal_ensemble_mode: 'ensemble' (query every step, average overlapping chunks) or 'off'
             (query every ``chunk_size`` steps and run each chunk open loop).
         device: torch device string of the model ('cpu', 'cuda', 'cuda:1', ...).
@@ -130,6 +138,7 @@ class PolicyConfig:
     image_width: int = 640
     action_mode: str = 'valve'
     state_dim: int = 4
+    tip_input: bool = False
     action_dim: int = 4
     chunk_size: int = 30
     valve_dead_zone: tuple[float, ...] | None = None
@@ -195,6 +204,9 @@ class PolicyConfig:
                 raise ValueError(f'valve_dead_zone: only for action_mode valve, not {self.action_mode!r}')
             if len(dz) != self.action_dim or not all(0.0 <= v < 1.0 for v in dz):
                 raise ValueError(f'valve_dead_zone: expected {self.action_dim} fractions in [0, 1), got {list(dz)}')
+        if self.tip_input and self.state_dim != 4:
+            raise ValueError(f'tip_input: needs the 4 joints of the excavator as state (state_dim 4), got '
+                             f'{self.state_dim}')
         if self.final_hold_keep is not None and self.final_hold_keep < 1:
             raise ValueError(f'final_hold_keep: must be >= 1 step or null, got {self.final_hold_keep}')
         if self.augment_shift < 0 or self.augment_shift >= min(self.image_height, self.image_width) // 2:
@@ -235,12 +247,18 @@ class PolicyConfig:
             raise ValueError(f'weight_decay: must be >= 0, got {self.weight_decay}')
         if self.grad_clip_norm < 0:
             raise ValueError(f'grad_clip_norm: must be >= 0 (0 = off), got {self.grad_clip_norm}')
-        if self.temporal_ensemble_m < 0:
-            raise ValueError(f'temporal_ensemble_m: must be >= 0, got {self.temporal_ensemble_m}')
+        if not math.isfinite(self.temporal_ensemble_m) or abs(self.temporal_ensemble_m) * (self.chunk_size - 1) > 700:
+            raise ValueError(f'temporal_ensemble_m: must be finite with |m| * (chunk_size - 1) <= 700, got '
+                             f'{self.temporal_ensemble_m}')
         _choice('temporal_ensemble_mode', self.temporal_ensemble_mode, ENSEMBLE_MODES)
         _choice('inference_autocast', self.inference_autocast, AUTOCAST_DTYPES)
         if not self.device:
             raise ValueError('device: empty device string')
+
+    @property
+    def state_input_dim(self) -> int:
+        """Length of the state vector the model takes (joints, plus the tip position with ``tip_input``)."""
+        return self.state_dim + (3 if self.tip_input else 0)
 
     @property
     def num_streams(self) -> int:

@@ -4,7 +4,7 @@ One bag is one episode (:mod:`exact.data.schema`); recordings of the simulator a
 over the remote control (the ``recorder`` node) look the same, so any directory of schema bags works. Sample t
 of an episode is
 
-    state          joints[t]                      (state_dim,)  normalised   [rad] before normalisation
+    state          joints[t] (+ tip position)     (state_input_dim,)  normalised   [rad] ([m]) before normalisation
     images         every configured stream at t   (N, H, W, 3)  uint8, resized to the config's resolution
     actions        a[t .. t + K - 1]              (K, A)        normalised   [counts] or [rad] before
     action_is_pad  steps past the episode end     (K,)          bool, True = padded
@@ -39,6 +39,7 @@ from torch.utils.data import Dataset
 from exact.data import bagio, schema
 from exact.policy.chunks import make_chunks
 from exact.policy.config import PolicyConfig
+from exact.policy.features import state_input
 from exact.policy.normalize import Normalizer, prepare_image
 
 #: Tasks of the paper (same names as ``exact.operators.tasks.TASKS``).
@@ -351,15 +352,15 @@ class EpisodeDataset(Dataset):
                 self.trimmed_hold_steps += len(ep) - end
                 kept.append(_steps(ep, slice(0, end)))
             episodes = kept
-        self.normalizer = normalizer or Normalizer.fit([e.joints for e in episodes], [e.actions for e in episodes],
-                                                       config.valve_dead_zone)
-        if self.normalizer.state_dim != config.state_dim or self.normalizer.action_dim != config.action_dim:
+        inputs = [state_input(e.joints, config) for e in episodes]  # joints (+ tip): exact.policy.features
+        self.normalizer = normalizer or Normalizer.fit(inputs, [e.actions for e in episodes], config.valve_dead_zone)
+        if self.normalizer.state_dim != config.state_input_dim or self.normalizer.action_dim != config.action_dim:
             raise ValueError(f'EpisodeDataset: normalizer dims ({self.normalizer.state_dim}, '
-                             f'{self.normalizer.action_dim}) do not match the config ({config.state_dim}, '
+                             f'{self.normalizer.action_dim}) do not match the config ({config.state_input_dim}, '
                              f'{config.action_dim})')
         states, chunks, pads = [], [], []
-        for ep in episodes:
-            states.append(self.normalizer.normalize_state(ep.joints).astype(np.float32))  # (T, S)
+        for ep, x in zip(episodes, inputs):
+            states.append(self.normalizer.normalize_state(x).astype(np.float32))  # (T, S)
             chunk, pad = make_chunks(self.normalizer.normalize_action(ep.actions), config.chunk_size)  # (T, K, A)
             chunks.append(chunk.astype(np.float32))
             pads.append(pad)

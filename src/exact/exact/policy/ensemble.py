@@ -6,7 +6,9 @@ s .. s + chunk_size - 1. The action executed at step t is
     a_t = sum_i w_i A_i[t] / sum_i w_i,   w_i = exp(-m * i),
 
 over all chunks that predicted step t, with i = 0 the OLDEST of them (so with m > 0 older predictions weigh
-more, as in ACT; m = 0 is a plain average). The running weighted sums are kept per future step together with a
+more, as in ACT; m = 0 is a plain average; m < 0 weighs the newest more, and m = -1 all but replans every step
+from the newest chunk: each older prediction counts e^-1 of the next newer one).
+The running weighted sums are kept per future step together with a
 COUNT of predictions, so a genuine zero action counts like any other value (the original ACT marks empty
 slots by "action == 0" and silently drops zero actions).
 
@@ -36,15 +38,16 @@ class TemporalEnsembler:
 
     Args:
         chunk_size: Steps per predicted chunk (K).
-        m: Decay of the weights w_i = exp(-m * i), >= 0.
+        m: Decay of the weights w_i = exp(-m * i); any sign (ACT: 0.01), |m| * (chunk_size - 1) <= 700.
         mode: 'ensemble' or 'off'.
     """
 
     def __init__(self, chunk_size: int, m: float = 0.01, mode: str = 'ensemble') -> None:
         if chunk_size < 1:
             raise ValueError(f'chunk_size: must be >= 1, got {chunk_size}')
-        if not m >= 0 or not np.isfinite(m):
-            raise ValueError(f'm: must be a finite number >= 0, got {m}')
+        if not np.isfinite(m) or abs(m) * (chunk_size - 1) > 700:
+            raise ValueError(f'm: must be finite with |m| * (chunk_size - 1) <= 700 (the weights exp(-m * i) must '
+                             f'stay finite), got {m} for chunk_size {chunk_size}')
         if mode not in MODES:
             raise ValueError(f'mode: {mode!r} is not one of {list(MODES)}')
         self.chunk_size = int(chunk_size)

@@ -25,8 +25,7 @@ lowers it to 0.31-0.56 (lower in 94-100 % of the cases), H = 5 to 0.33-0.76 (100
 tracking error goes the other way (a mean-square criterion prefers the average), and re-planning only every H
 steps slows the reaction to what the policy sees: ``exact eval`` reports success, both errors and L1 per row.
 
-``M`` may be negative in ``horizon`` (the newest prediction weighs more); ACT's ensembler (and the ``ensemble``
-spec) keeps M >= 0, i.e. older predictions weigh more.
+``M`` may be negative (the newest prediction weighs more; ``ensemble:m=-1`` equals ``horizon:h=1,m=-1``).
 """
 
 from __future__ import annotations
@@ -125,9 +124,8 @@ class Execution:
             raise ValueError(f'execution {self.kind}: h is only valid for horizon')
         if self.kind in ('config', 'off') and self.m is not None:
             raise ValueError(f'execution {self.kind}: m is not valid here')
-        if self.kind == 'ensemble' and self.m is not None and not self.m >= 0:
-            raise ValueError(f'execution ensemble: m must be >= 0 (use horizon:h=1,m={self.m} for a negative '
-                             f'decay), got {self.m}')
+        if self.m is not None and not math.isfinite(self.m):
+            raise ValueError(f'execution {self.kind}: m must be finite, got {self.m}')
 
     @property
     def spec(self) -> str:

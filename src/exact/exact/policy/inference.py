@@ -26,6 +26,7 @@ from exact.policy.act import ACT
 from exact.policy.checkpoint import load_checkpoint
 from exact.policy.config import PolicyConfig
 from exact.policy.ensemble import TemporalEnsembler
+from exact.policy.features import state_input
 from exact.policy.normalize import Normalizer, images_to_tensor, stack_streams
 
 
@@ -58,9 +59,9 @@ class PolicyRunner:
                  device: str | None = None, autocast: str | None = None, channels_last: bool | None = None,
                  resize: bool = False) -> None:
         config = model.config
-        if normalizer.state_dim != config.state_dim or normalizer.action_dim != config.action_dim:
+        if normalizer.state_dim != config.state_input_dim or normalizer.action_dim != config.action_dim:
             raise ValueError(f'PolicyRunner: normalizer dims ({normalizer.state_dim}, {normalizer.action_dim}) do '
-                             f'not match the model ({config.state_dim}, {config.action_dim})')
+                             f'not match the model ({config.state_input_dim}, {config.action_dim})')
         self.config: PolicyConfig = config
         self.device = torch.device(device or config.device)
         self.autocast = autocast or config.inference_autocast
@@ -114,7 +115,8 @@ class PolicyRunner:
         cfg = self.config
         joints = self._check_joints(joints)
         frames = stack_streams(images, cfg.image_streams, cfg.image_height, cfg.image_width, self.resize)
-        state = torch.as_tensor(self.normalizer.normalize_state(joints), dtype=torch.float32)[None]  # (1, S)
+        x = self.normalizer.normalize_state(state_input(joints, cfg))  # joints (+ tip): exact.policy.features
+        state = torch.as_tensor(x, dtype=torch.float32)[None]  # (1, S)
         pixels = images_to_tensor(frames)[None]  # (1, N, 3, H, W)
         state, pixels = state.to(self.device), pixels.to(self.device)
         if self.autocast == 'bfloat16':
