@@ -2,10 +2,9 @@
 #   ros2 run exact_ros act_policy --ros-args --params-file params/ros/act_policy.yaml -p checkpoint:=runs/reach/best.pt
 act_policy:
   ros__parameters:
-    checkpoint: ''                    # policy checkpoint written by exact train (required)
+    checkpoint: ''                    # policy checkpoint written by exact train (required); several, comma-separated: averaged
     rate_hz: 10.0                     # [Hz] control rate (the data's rate)
-    ensemble_mode: ''                 # ensemble | off; '' = the checkpoint's
-    ensemble_m: -1.0                  # exp(-m i) weights; < 0 = the checkpoint's (0.01)
+    execution: ''                     # ensemble:m=M | off | horizon:h=H[,m=M] (as exact eval); '' = the checkpoint's
     max_age_joints: 0.15              # [s] older joint states -> hold action (neutral / hold position)
     max_age_images: 0.15              # [s] older images -> hold action
     guard_rate_hz: 50.0               # [Hz] input-age checks between steps: a dropout -> hold action at once

@@ -71,3 +71,29 @@ def test_inputs_to_valve_commands_and_stale_neutral(checkpoint):
         first_neutral = next(t for t, m in valves if t > stop and [m.swing, m.boom, m.stick, m.bucket] == [NEUTRAL] * 4)
         assert first_neutral - stop < 0.3 + 0.05 + 0.1  # max age + one period + delivery
         assert node.counters['stale_steps'] > 0 and node.counters['steps'] > 5
+
+
+def test_several_checkpoints_run_averaged_with_the_execution_asked(checkpoint, tmp_path):
+    from pathlib import Path
+
+    import yaml
+
+    from exact.policy.inference import PolicyAverage
+    from exact_ros.nodes.act_policy import PARAMETERS
+
+    params = Path(__file__).resolve().parents[2] / 'params' / 'ros' / 'act_policy.yaml'
+    assert set(yaml.safe_load(params.read_text())['act_policy']['ros__parameters']) == {n for n, *_ in PARAMETERS}
+
+    other = tiny_checkpoint(tmp_path / 'other.pt')
+    with RosContext() as ros:
+        node = ActPolicy(context=ros.context, parameter_overrides=[
+            Parameter('checkpoint', value=f'{checkpoint}, {other}'), Parameter('execution', value='ensemble:m=-0.2')])
+        ros.nodes.append(node)
+        assert isinstance(node.runner, PolicyAverage) and len(node.runner.members) == 2
+        assert node.runner.ensembler.m == pytest.approx(-0.2) and node.runner.ensembler.mode == 'ensemble'
+        node.runner.reset()
+        action, _ = node.runner.step(np.array([0.1, 0.2, 1.3, 0.5]), {'camera': np.zeros((48, 64, 3), np.uint8)})
+        assert action.shape == (4,) and np.all(np.isfinite(action))
+        with pytest.raises(ValueError, match='parameter execution: .*unknown kind'):
+            ActPolicy(context=ros.context, parameter_overrides=[
+                Parameter('checkpoint', value=str(checkpoint)), Parameter('execution', value='smooth')])

@@ -3,7 +3,9 @@
 Inputs: joint states (``joints_topic``), the preprocessed camera image and, for the dig tasks, the dig/dump
 elevation images (sensor_msgs/Image or CompressedImage, any size: resized to the checkpoint's). Every control
 period it checks that each input the checkpoint needs is fresh (header stamp within ``max_age_*`` of the node
-clock), runs inference and temporal ensembling (``exact.policy.inference.PolicyRunner``) and publishes the action:
+clock), runs inference and temporal ensembling (``exact.policy.inference.PolicyRunner``; several comma-separated
+checkpoints run as one ``PolicyAverage``; ``execution`` picks how chunks are executed, as ``exact eval
+--execution``) and publishes the action:
 a ValveCommand (valve tasks) or a JointState of joint targets (joint task), plus the ActionChunk it came from.
 Stale inputs give the hold action (neutral valves / the last measured joints) instead, reset the ensembler and are
 counted; so are steps whose compute time overran the control period (``~/status``, diagnostic_msgs).
@@ -23,18 +25,19 @@ from sensor_msgs.msg import CompressedImage, Image, JointState
 from exact.control.guard import GuardConfig, InputGuard, safe_action
 from exact.data.bagio import decode_image
 from exact.machine.params import load_excavator
-from exact.policy.ensemble import TemporalEnsembler
-from exact.policy.inference import PolicyRunner
+from exact.policy.eval_execution import parse_execution
+from exact.policy.inference import PolicyAverage, PolicyRunner
 from exact_msgs.msg import ActionChunk, ValveCommand
 from exact_ros.convert import from_time, joint_positions, joint_state_msg, to_time, valve_msg
 from exact_ros.node_main import run_node
 
 #: (name, default, description with units, read_only)
 PARAMETERS: tuple[tuple[str, object, str, bool], ...] = (
-    ('checkpoint', '', 'policy checkpoint (.pt) written by exact train', True),
+    ('checkpoint', '', 'policy checkpoint (.pt) written by exact train; several, comma-separated: their chunks '
+     'averaged as one policy (PolicyAverage)', True),
     ('rate_hz', 10.0, 'control rate (0, 100] [Hz]; the checkpoint was trained at 10 Hz', True),
-    ('ensemble_mode', '', "'ensemble' or 'off' (open-loop chunks); '' = the checkpoint's", True),
-    ('ensemble_m', -1.0, 'temporal-ensembling weight exp(-m i); < 0 = the checkpoint\'s', True),
+    ('execution', '', "how chunks are executed, an exact eval --execution spec: 'ensemble:m=-0.2', 'off', "
+     "'horizon:h=5'; '' = the (first) checkpoint's temporal_ensemble_mode and _m", True),
     ('max_age_joints', 0.15, 'joint states older than this -> hold action [s]', True),
     ('max_age_images', 0.15, 'images older than this -> hold action [s]', True),
     ('guard_rate_hz', 50.0, 'input-age checks between control steps: a dropout -> hold action at once [Hz]', True),
@@ -69,12 +72,18 @@ class ActPolicy(Node):
         import torch
 
         torch.set_num_threads(max(1, int(p['threads'])))
-        self.runner = PolicyRunner.from_checkpoint(p['checkpoint'], resize=True)
+        paths = [s.strip() for s in str(p['checkpoint']).split(',') if s.strip()]
+        if len(paths) > 1:
+            self.runner = PolicyAverage.from_checkpoints(paths, resize=True)
+        else:
+            self.runner = PolicyRunner.from_checkpoint(paths[0], resize=True)
         cfg = self.runner.config
-        if p['ensemble_mode'] or p['ensemble_m'] >= 0:
-            self.runner.ensembler = TemporalEnsembler(
-                cfg.chunk_size, p['ensemble_m'] if p['ensemble_m'] >= 0 else cfg.temporal_ensemble_m,
-                p['ensemble_mode'] or cfg.temporal_ensemble_mode)
+        try:
+            execution = parse_execution(p['execution'] or 'config')
+            self.runner.ensembler = execution.build(cfg.chunk_size, cfg.temporal_ensemble_m,
+                                                    cfg.temporal_ensemble_mode)
+        except ValueError as exc:
+            raise ValueError(f"parameter execution: {exc}") from exc
         self.mode = cfg.action_mode
         self.streams = tuple(cfg.image_streams)
         machine = load_excavator()
@@ -106,8 +115,9 @@ class ActPolicy(Node):
         # in both modes: the moment an input goes stale, the hold action (a silent policy is caught too)
         self.create_timer(1.0 / p['guard_rate_hz'], self._on_guard)
         self.create_timer(1.0, self._on_status)
-        self.get_logger().info(f"{p['checkpoint']}: {self.mode} actions from {list(self.streams)} + joints, "
-                               f"chunk {cfg.chunk_size}, ensemble {self.runner.ensembler.mode}, {p['rate_hz']} Hz")
+        how = execution.describe(cfg.chunk_size, cfg.temporal_ensemble_m, cfg.temporal_ensemble_mode)
+        self.get_logger().info(f"{', '.join(paths)}: {self.mode} actions from {list(self.streams)} + joints, "
+                               f"chunk {cfg.chunk_size}, execution {how}, {p['rate_hz']} Hz")
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
