@@ -1,9 +1,10 @@
 # Small ACT policy for two CPU cores: trains a reach policy (8 episodes x ~180 steps) in minutes.
 # Same structure as paper.yaml (Table II's KL weight and chunk kept), smaller images, widths and depths.
 # Every field is documented in exact/policy/config.py (PolicyConfig); units in brackets.
-# Three decisions beyond the paper (all off in paper.yaml): valve actions are learned as the effective lever
-# past the valves' dead zones, the operator's pauses are left out of training, and the loss is L2 (the mean of
-# the demonstrated actions) instead of L1 (see the README's policy section for what each does to closed loop).
+# Four decisions beyond the paper (all off in paper.yaml): valve actions are learned as the effective lever
+# past the valves' dead zones, the operator's pauses are left out of training, the loss is L2 (the mean of
+# the demonstrated actions) instead of L1, and the ensembling weighs the newest chunk more (m = -0.2 instead of
+# 0.01); see the README's policy section for what each does to closed loop.
 
 # --- inputs and outputs ---
 image_streams: [camera]    # reach; dig_dump and dig_dump_return: [camera, dig, dump]
@@ -54,7 +55,7 @@ grad_clip_norm: 10.0
 seed: 0
 
 # --- inference ---
-temporal_ensemble_m: 0.01
+temporal_ensemble_m: -0.2   # w_i = exp(-m i), i = 0 oldest: the newest weighs more (ACT: 0.01; README, policy)
 temporal_ensemble_mode: ensemble
 device: cpu
 inference_autocast: none   # fp32 is fast enough at this size (see the report's latency table)

@@ -273,3 +273,15 @@ def test_several_checkpoints_are_evaluated_as_one_averaged_policy(bags, checkpoi
     wide = make_checkpoint(tmp_path / 'wide.pt', tiny_config(chunk_size=4), normalizer)
     with pytest.raises(EvalError, match=r'wide\.pt: cannot be averaged with .*chunk_size 4 \(first: 6\)'):
         evaluate([act, wide], bags, episodes=0, report=False)
+
+
+def test_baselines_keep_plain_act_next_to_a_config_that_executes_otherwise(bags, normalizer, tmp_path):
+    path = make_checkpoint(tmp_path / 'newest.pt', tiny_config(temporal_ensemble_m=-0.2), normalizer,
+                           train_episodes=['episode_000'], val_episode='episode_001')
+    m = evaluate(path, bags, episodes=0, report=False, baselines=True, out_dir=tmp_path / 'e')
+    rows = {r['name']: r for r in m['rows']}
+    assert list(rows)[:3] == ['act', 'act_config', 'act_no_ensembling']
+    assert rows['act']['execution'] == 'ensemble:m=0.01' and rows['act_config']['execution'] == 'config'
+    assert 'm=-0.2' in rows['act_config']['description'] or '-0.2' in rows['act_config']['description']
+    # the two executions of the same weights really differ offline
+    assert m['offline']['act']['action_l1_normalised'] != m['offline']['act_config']['action_l1_normalised']

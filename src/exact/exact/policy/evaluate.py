@@ -16,8 +16,9 @@ Two protocols (``exact.policy.eval_protocols``), every row of the comparison on 
   no training episode started from (seeds 1_000_000 + i): success rate by the scripted operators' criteria, and
   the spectrum of the valve commands against the demonstrations'.
 
-Rows: ``act`` (the checkpoint as configured); with ``--baselines`` also ACT with temporal ensembling
-(``act``), with ensembling off (``act_no_ensembling``), the chunk-1 behaviour-cloning checkpoint
+Rows: ``act`` (the checkpoint as configured); with ``--baselines`` ``act`` is ACT with its own temporal
+ensembling (m = 0.01; ``act_config`` adds the checkpoint's execution when that differs), with ensembling off
+(``act_no_ensembling``), the chunk-1 behaviour-cloning checkpoint
 (``--baseline-chunk1``, trained with ``params/policy/cpu_chunk1.yaml``) and the proposed change against ACT's
 smoothing of fast valve commands, an execution horizon of a third of the chunk (``default_change``,
 ``exact.policy.eval_execution``);
@@ -52,6 +53,8 @@ TASK_CHOICES: tuple[str, ...] = ('reach', 'dig_dump', 'dig_dump_return')
 #: The change evaluated against plain ACT with ``--baselines``: an execution horizon of this fraction of the chunk
 #: (chunk 30: query every 10 steps = 1 s and ensemble the 3 overlapping chunks; ``exact.policy.eval_execution``).
 DEFAULT_CHANGE_FRACTION = 1 / 3
+#: ACT's temporal-ensembling decay (Zhao et al. 2023): the 'act' row of ``--baselines`` is executed with it.
+ACT_M = 0.01
 #: Valve model of the offline protocol unless ``valve_model`` is given: the paper's Eq. 1.
 DEFAULT_VALVE_MODEL = 'paper_linear'
 METRICS_FILE = 'eval_metrics.json'
@@ -252,9 +255,13 @@ def evaluate(checkpoint: str | Path | Sequence[str | Path], data: str | Path | S
 
     # --- rows --------------------------------------------------------------------------------------------
     act = f'ACT (average of {1 + len(members)})' if members else 'ACT'
-    rows = [Row('act', act, ckpt, Execution('ensemble' if baselines else 'config'), members)]
+    # with --baselines 'act' is plain ACT (its ensembling weights, ACT_M); a config that executes otherwise gets
+    # its own row next to it
+    rows = [Row('act', act, ckpt, Execution('ensemble', m=ACT_M) if baselines else Execution('config'), members)]
     specs = [parse_execution(s) for s in executions]
     if baselines:
+        if (cfg.temporal_ensemble_mode, cfg.temporal_ensemble_m) != ('ensemble', ACT_M):
+            rows.append(Row('act_config', f'{act}, as configured', ckpt, Execution('config'), members))
         rows.append(Row('act_no_ensembling', f'{act}, ensembling off', ckpt, Execution('off'), members))
         specs = [default_change(cfg.chunk_size), *specs]
     if baseline_chunk1 is not None:
