@@ -159,3 +159,33 @@ def test_ddp_two_gloo_processes_stay_in_sync(bags, config_file, tmp_path):
     assert metrics['final']['loss'] < metrics['first']['loss']
     ckpt = load_checkpoint(out / 'checkpoint.pt')
     assert weight_digest(ckpt.model) == digests[0] and ckpt.extra['world_size'] == 2
+
+
+def test_members_train_one_policy_per_seed_and_run_as_their_average(bags, config_file, tmp_path, capsys):
+    from exact.policy.checkpoint import run_checkpoints
+    from exact.policy.inference import PolicyAverage
+
+    out = tmp_path / 'avg'
+    rc = cli.main(['train', '--task', 'reach', '--data', str(bags), '--config', str(config_file), '--out', str(out),
+                   '--steps', '4', '--members', '2', '--seed', '5', '--threads', '1', '--no-progress'])
+    text = capsys.readouterr().out
+    assert rc == 0 and 'member 1/2 (seed 5)' in text and 'member 2/2 (seed 6)' in text
+    files = run_checkpoints(out)
+    assert files == [out / 'member_0' / 'checkpoint.pt', out / 'member_1' / 'checkpoint.pt']
+    seeds = [load_checkpoint(f).config.seed for f in files]
+    assert seeds == [5, 6] and weight_digest(load_checkpoint(files[0]).model) != weight_digest(
+        load_checkpoint(files[1]).model)
+    avg = PolicyAverage.from_checkpoints(files)
+    assert len(avg.members) == 2
+    # a run directory, a file and a members run; the sort is by member number (member_10 after member_2)
+    assert run_checkpoints(files[0]) == [files[0]] and run_checkpoints(out / 'member_0') == [files[0]]
+    for i in (2, 10):
+        (tmp_path / 'many' / f'member_{i}').mkdir(parents=True)
+        (tmp_path / 'many' / f'member_{i}' / 'checkpoint.pt').write_bytes(b'x')
+    assert [p.parent.name for p in run_checkpoints(tmp_path / 'many')] == ['member_2', 'member_10']
+    with pytest.raises(CheckpointError, match='no checkpoint.pt, best.pt or member_'):
+        run_checkpoints(tmp_path / 'many' / 'member_2' / '..' / '..')
+    with pytest.raises(CheckpointError, match='no such checkpoint'):
+        run_checkpoints(tmp_path / 'nothing')
+    assert cli.main(['train', '--task', 'reach', '--data', str(bags), '--out', str(out), '--members', '2',
+                     '--resume', str(files[0])]) == 2

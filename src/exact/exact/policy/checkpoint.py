@@ -182,6 +182,29 @@ def load_checkpoint(path: str | Path, expected: PolicyConfig | Mapping[str, Any]
                       optimizer_state=data.get('optimizer'), extra=dict(data.get('extra') or {}))
 
 
+#: Sub-directories of a run trained with ``exact train --members N`` (one training each, seeds seed .. seed + N - 1).
+MEMBER_PREFIX = 'member_'
+
+
+def run_checkpoints(path: str | Path) -> list[Path]:
+    """The checkpoint files a path stands for: a file itself; a run directory its ``checkpoint.pt`` (else
+    ``best.pt``); a run of several members (``exact train --members``) every ``member_*/checkpoint.pt``, in
+    order (run together as one ``PolicyAverage``)."""
+    p = Path(path)
+    if p.is_file():
+        return [p]
+    if not p.is_dir():
+        raise CheckpointError(f'{p}: no such checkpoint or run directory')
+    for name in ('checkpoint.pt', 'best.pt'):
+        if (p / name).is_file():
+            return [p / name]
+    members = sorted((d for d in p.glob(MEMBER_PREFIX + '*') if d.is_dir()),
+                     key=lambda d: (len(d.name), d.name))
+    if members:
+        return [run_checkpoints(d)[0] for d in members]
+    raise CheckpointError(f'{p}: no checkpoint.pt, best.pt or {MEMBER_PREFIX}* run in this directory')
+
+
 def _check_plain(value: Any, where: str) -> None:
     """Refuse values that ``torch.load(weights_only=True)`` could not read back (numpy arrays, objects)."""
     if value is None or isinstance(value, (bool, int, float, str, torch.Tensor)):

@@ -239,11 +239,12 @@ def evaluate(checkpoint: str | Path | Sequence[str | Path], data: str | Path | S
     paths = [checkpoint] if isinstance(checkpoint, (str, Path)) else list(checkpoint)
     if not paths:
         raise EvalError('checkpoint: none given')
-    ckpt_path = resolve_checkpoint(paths[0])
+    files = [f for p in paths for f in _run_files(p)]  # a run of --members stands for all its members
+    ckpt_path = files[0]
     ckpt = load_checkpoint(ckpt_path, device=device)
     cfg = ckpt.config
     task = _resolve_task(ckpt, task)
-    members = tuple(_member(resolve_checkpoint(p), ckpt, task, device) for p in paths[1:])
+    members = tuple(_member(f, ckpt, task, device) for f in files[1:])
     expected_mode = ds.TASK_ACTION_MODE[task]
     if cfg.action_mode != expected_mode:
         _note(f'{ckpt_path}: action_mode {cfg.action_mode!r} differs from task {task}\'s {expected_mode!r}; '
@@ -436,6 +437,15 @@ def _resolve_task(ckpt: Checkpoint, task: str | None) -> str:
     if task not in TASK_CHOICES:
         raise EvalError(f'{ckpt.path}: unknown task {task!r}; known: {list(TASK_CHOICES)}')
     return task
+
+
+def _run_files(path: str | Path) -> list[Path]:
+    from exact.policy.checkpoint import CheckpointError, run_checkpoints
+
+    try:
+        return run_checkpoints(path)
+    except CheckpointError as exc:
+        raise EvalError(str(exc)) from exc
 
 
 def _member(path: Path, first: Checkpoint, task: str, device: str) -> Checkpoint:

@@ -25,6 +25,7 @@ from sensor_msgs.msg import CompressedImage, Image, JointState
 from exact.control.guard import GuardConfig, InputGuard, safe_action
 from exact.data.bagio import decode_image
 from exact.machine.params import load_excavator
+from exact.policy.checkpoint import run_checkpoints
 from exact.policy.eval_execution import parse_execution
 from exact.policy.inference import PolicyAverage, PolicyRunner
 from exact_msgs.msg import ActionChunk, ValveCommand
@@ -33,8 +34,8 @@ from exact_ros.node_main import run_node
 
 #: (name, default, description with units, read_only)
 PARAMETERS: tuple[tuple[str, object, str, bool], ...] = (
-    ('checkpoint', '', 'policy checkpoint (.pt) written by exact train; several, comma-separated: their chunks '
-     'averaged as one policy (PolicyAverage)', True),
+    ('checkpoint', '', 'policy checkpoint (.pt) or run directory written by exact train; several (comma-separated) '
+     'or a run of --members: their chunks averaged as one policy (PolicyAverage)', True),
     ('rate_hz', 10.0, 'control rate (0, 100] [Hz]; the checkpoint was trained at 10 Hz', True),
     ('execution', '', "how chunks are executed, an exact eval --execution spec: 'ensemble:m=-0.2', 'off', "
      "'horizon:h=5'; '' = the (first) checkpoint's temporal_ensemble_mode and _m", True),
@@ -72,7 +73,7 @@ class ActPolicy(Node):
         import torch
 
         torch.set_num_threads(max(1, int(p['threads'])))
-        paths = [s.strip() for s in str(p['checkpoint']).split(',') if s.strip()]
+        paths = [f for s in str(p['checkpoint']).split(',') if s.strip() for f in run_checkpoints(s.strip())]
         if len(paths) > 1:
             self.runner = PolicyAverage.from_checkpoints(paths, resize=True)
         else:
@@ -116,7 +117,7 @@ class ActPolicy(Node):
         self.create_timer(1.0 / p['guard_rate_hz'], self._on_guard)
         self.create_timer(1.0, self._on_status)
         how = execution.describe(cfg.chunk_size, cfg.temporal_ensemble_m, cfg.temporal_ensemble_mode)
-        self.get_logger().info(f"{', '.join(paths)}: {self.mode} actions from {list(self.streams)} + joints, "
+        self.get_logger().info(f"{', '.join(map(str, paths))}: {self.mode} actions from {list(self.streams)} + joints, "
                                f"chunk {cfg.chunk_size}, execution {how}, {p['rate_hz']} Hz")
 
     def _now(self) -> float:
