@@ -47,7 +47,8 @@ def ensure_policy(root: Path, args: argparse.Namespace) -> Path:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument('--checkpoint', help='policy checkpoint (default: the shipped one)')
+    ap.add_argument('--checkpoint', help='policy checkpoint or run directory, e.g. an exact train --members run '
+                    '(default: the shipped one)')
     ap.add_argument('--retrain', action='store_true', help='generate demonstrations and train a policy first')
     ap.add_argument('--seed', type=int, default=2_000_001, help='start state (never seen in training)')
     ap.add_argument('--max-steps', type=int, default=600, help='step limit (10 Hz)')
@@ -64,10 +65,10 @@ def main(argv: list[str] | None = None) -> int:
     from exact.machine import kinematics
     from exact.operators.criteria import REACH_TOLERANCE
     from exact.operators.tasks import ScriptedOperator
-    from exact.policy.checkpoint import load_checkpoint
+    from exact.policy.checkpoint import load_checkpoint, run_checkpoints
     from exact.sim.excavator import SimConfig, VirtualExcavator
 
-    cfg = load_checkpoint(ckpt).config
+    cfg = load_checkpoint(run_checkpoints(ckpt)[0]).config  # a --members run: its members share the inputs
     h, w = cfg.image_height, cfg.image_width
     sim = VirtualExcavator(SimConfig(resolution=(h, w)))
     q0 = ScriptedOperator('reach', sim).start_pose(np.random.default_rng(args.seed))
