@@ -9,7 +9,8 @@
 Latency: ``PolicyRunner.step`` (image checks and resizing, the model forward, temporal ensembling; ACT's
 ensembling queries the model at every step) at batch 1, random weights (latency does not depend on them), for
 ``params/policy/cpu.yaml`` with 1 and 3 streams fed at its own 96x128 and fed 480x640 frames (resized inside the
-step, as the policy node does with camera frames), and for ``params/policy/paper.yaml`` at 480x640 in fp32 and in
+step, as the policy node does with camera frames), and as 3 members averaged (``exact train --members 3``, the
+reach recipe: 3 forward passes per step), and for ``params/policy/paper.yaml`` at 480x640 in fp32 and in
 bf16 autocast + channels-last. p50 / p99 over the timed steps and their ratio to the 100 ms control period.
 
 Training: samples per second of forward + backward + AdamW step at the configuration's batch size on random data
@@ -37,7 +38,7 @@ import torch
 from exact.constants import CONTROL_PERIOD_S
 from exact.policy.act import build_act, build_optimizer, count_parameters
 from exact.policy.config import PolicyConfig, load_policy_config
-from exact.policy.inference import PolicyRunner
+from exact.policy.inference import PolicyAverage, PolicyRunner
 from exact.policy.normalize import Normalizer
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -58,11 +59,13 @@ def cpu_name() -> str:
 
 
 def step_latency(config: PolicyConfig, input_hw: tuple[int, int], autocast: str, channels_last: bool,
-                 steps: int, warmup: int = 3) -> dict[str, float]:
+                 steps: int, warmup: int = 3, members: int = 1) -> dict[str, float]:
     torch.manual_seed(0)
-    model = build_act(config.replace(channels_last=False))
-    runner = PolicyRunner(model, Normalizer.identity(config.state_dim, config.action_dim), autocast=autocast,
-                          channels_last=channels_last, resize=True)
+    runners = [PolicyRunner(build_act(config.replace(channels_last=False)),
+                            Normalizer.identity(config.state_input_dim, config.action_dim), autocast=autocast,
+                            channels_last=channels_last, resize=True) for _ in range(members)]
+    runner = runners[0] if members == 1 else PolicyAverage(runners)  # exact train --members: their average
+    model = runners[0].model
     rng = np.random.default_rng(0)
     frames = [{s: rng.integers(0, 256, size=(*input_hw, 3), dtype=np.uint8) for s in config.image_streams}
               for _ in range(4)]
@@ -79,7 +82,7 @@ def step_latency(config: PolicyConfig, input_hw: tuple[int, int], autocast: str,
     ms = 1e3 * np.asarray(times)
     return {'p50_ms': float(np.percentile(ms, 50)), 'p99_ms': float(np.percentile(ms, 99)),
             'forward_p50_ms': float(1e3 * np.median(runner.forward_times_s[warmup:])), 'steps': steps,
-            'parameters': count_parameters(model)}
+            'parameters': count_parameters(model) * members}
 
 
 def train_rate(config: PolicyConfig, repeats: int, warmup: int = 1) -> dict[str, float]:
@@ -88,7 +91,7 @@ def train_rate(config: PolicyConfig, repeats: int, warmup: int = 1) -> dict[str,
     model.train()
     optimizer = build_optimizer(model, config)
     b = config.batch_size
-    state = torch.randn(b, config.state_dim)
+    state = torch.randn(b, config.state_input_dim)
     images = torch.randn(b, config.num_streams, 3, config.image_height, config.image_width)
     actions = torch.randn(b, config.chunk_size, config.action_dim)
     pad = torch.zeros(b, config.chunk_size, dtype=torch.bool)
@@ -182,17 +185,18 @@ def main() -> None:
     cases = []
     for n in (1, 3):
         c = cpu.replace(image_streams=STREAMS[n])
-        cases.append((f'cpu.yaml {n} stream(s), 96x128 in', c, (96, 128), 'none', False, args.steps))
-        cases.append((f'cpu.yaml {n} stream(s), 480x640 in', c, (480, 640), 'none', False, args.steps))
+        cases.append((f'cpu.yaml {n} stream(s), 96x128 in', c, (96, 128), 'none', False, args.steps, 1))
+        cases.append((f'cpu.yaml {n} stream(s), 480x640 in', c, (480, 640), 'none', False, args.steps, 1))
+        cases.append((f'cpu.yaml {n} stream(s), 3 members', c, (480, 640), 'none', False, args.steps, 3))
     for n in (1, 3):
         p = paper.replace(image_streams=STREAMS[n])
-        cases.append((f'paper.yaml {n} stream(s), fp32', p, (480, 640), 'none', False, args.paper_steps))
-        cases.append((f'paper.yaml {n} stream(s), bf16+CL', p, (480, 640), 'bfloat16', True, args.paper_steps))
+        cases.append((f'paper.yaml {n} stream(s), fp32', p, (480, 640), 'none', False, args.paper_steps, 1))
+        cases.append((f'paper.yaml {n} stream(s), bf16+CL', p, (480, 640), 'bfloat16', True, args.paper_steps, 1))
     results: dict[str, dict] = {'cpu': cpu_name(), 'threads': torch.get_num_threads(), 'latency': {}, 'training': {}}
     print(f'\npolicy step (PolicyRunner.step: resize + forward + ensembling), batch 1; period {period_ms:.0f} ms')
     print(f'{"case":<36}{"params":>11}{"p50 [ms]":>10}{"p99 [ms]":>10}{"fwd p50":>9}{"p50/T":>7}{"p99/T":>7}')
-    for label, config, hw, autocast, cl, steps in cases:
-        r = step_latency(config, hw, autocast, cl, steps)
+    for label, config, hw, autocast, cl, steps, members in cases:
+        r = step_latency(config, hw, autocast, cl, steps, members=members)
         results['latency'][label] = r
         print(f'{label:<36}{r["parameters"]:>11,}{r["p50_ms"]:>10.1f}{r["p99_ms"]:>10.1f}{r["forward_p50_ms"]:>9.1f}'
               f'{r["p50_ms"] / period_ms:>7.2f}{r["p99_ms"] / period_ms:>7.2f}', flush=True)

@@ -53,6 +53,7 @@ batch_size: 16
 training_steps: 3000
 grad_clip_norm: 10.0
 seed: 0
+members: 3                 # trainings averaged at inference (exact train writes RUN/member_0..2): reach 46-50/50 vs one
 
 # --- inference ---
 temporal_ensemble_m: -0.2   # w_i = exp(-m i), i = 0 oldest: the newest weighs more (ACT: 0.01; README, policy)

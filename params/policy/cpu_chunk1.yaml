@@ -50,6 +50,7 @@ batch_size: 16
 training_steps: 3000
 grad_clip_norm: 10.0
 seed: 0
+members: 1                 # one training (the single-step baseline)
 
 # --- inference ---
 temporal_ensemble_m: 0.01

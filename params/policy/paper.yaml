@@ -51,6 +51,7 @@ batch_size: 8
 training_steps: 30000      # Table II
 grad_clip_norm: 0.0        # 0: no clipping (as ACT)
 seed: 0
+members: 1                 # one training, as the paper
 
 # --- inference ---
 temporal_ensemble_m: 0.01  # w_i = exp(-m i), i = 0 oldest

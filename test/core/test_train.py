@@ -189,3 +189,13 @@ def test_members_train_one_policy_per_seed_and_run_as_their_average(bags, config
         run_checkpoints(tmp_path / 'nothing')
     assert cli.main(['train', '--task', 'reach', '--data', str(bags), '--out', str(out), '--members', '2',
                      '--resume', str(files[0])]) == 2
+    # the config's members is the default (cpu.yaml: 3); --members 1 overrides it
+    two = tmp_path / 'two.yaml'
+    save_policy_config(two, tiny_config(members=2))
+    assert cli.main(['train', '--task', 'reach', '--data', str(bags), '--config', str(two), '--out',
+                     str(tmp_path / 'cfg2'), '--steps', '2', '--threads', '1', '--no-progress']) == 0
+    assert [p.parent.name for p in run_checkpoints(tmp_path / 'cfg2')] == ['member_0', 'member_1']
+    assert cli.main(['train', '--task', 'reach', '--data', str(bags), '--config', str(two), '--out',
+                     str(tmp_path / 'one'), '--steps', '2', '--members', '1', '--threads', '1', '--no-progress']) == 0
+    assert run_checkpoints(tmp_path / 'one') == [tmp_path / 'one' / 'checkpoint.pt']
+    assert load_checkpoint(files[0]).config.members == 1  # tiny config; cpu.yaml's members reach the checkpoint too

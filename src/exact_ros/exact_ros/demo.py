@@ -2,8 +2,9 @@
 
     python -m exact_ros.demo [--checkpoint FILE | --retrain] [--seed S] [--max-steps N]
 
-1. A policy: the shipped checkpoint (``params/policies/reach_cpu.pt``), one given, or ``--retrain``: 8 reach
-   demonstrations generated with the virtual excavator, then ``exact train`` with ``params/policy/cpu.yaml``.
+1. A policy: the shipped checkpoint (``params/policies/reach_cpu.pt``), one given (a file or run directory), or
+   ``--retrain``: 8 reach demonstrations generated with the virtual excavator, then ``exact train`` with
+   ``params/policy/cpu.yaml`` (its 3 members, about 18 min on 2 cores).
 2. The graph ``params/graphs/reach_sim.yaml`` comes up as processes (``exact_ros.bringup``): simulated excavator +
    CAN bridge (virtual bus), camera preprocessor, ACT policy; DDS on loopback only, a domain of its own.
 3. This process watches the joint states, valve commands and node status: a progress bar per control step, the
@@ -33,16 +34,15 @@ def ensure_policy(root: Path, args: argparse.Namespace) -> Path:
     if not args.retrain and (root / SHIPPED).is_file():
         return root / SHIPPED
     out = root / 'runs' / 'demo'
-    print(f'[demo] training a reach policy into {out} (8 demonstrations, params/policy/cpu.yaml)', flush=True)
+    print(f'[demo] training a reach policy into {out} (8 demonstrations, params/policy/cpu.yaml: 3 trainings of '
+          f'about 6 min, averaged)', flush=True)
     data = out / 'data'
     run = [sys.executable, '-m', 'exact']
     subprocess.run(run + ['generate', '--task', 'reach', '--out', str(data), '--resolution', '96x128',
                           '--overwrite'], check=True)
     subprocess.run(run + ['train', '--task', 'reach', '--data', str(data), '--config', 'params/policy/cpu.yaml',
-                          '--out', str(out / 'policy')] + (['--resume', str(out / 'policy' / 'checkpoint.pt')]
-                                                          if (out / 'policy' / 'checkpoint.pt').exists() else []),
-                   check=True, cwd=root)
-    return out / 'policy' / 'best.pt'
+                          '--out', str(out / 'policy')], check=True, cwd=root)
+    return out / 'policy'  # the run directory: act_policy averages its members
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -119,6 +119,9 @@ class PolicyConfig:
         training_steps: Number of optimisation steps (ExACT Table II: 30000).
         grad_clip_norm: Clip the global gradient norm to this value; 0 disables clipping.
         seed: Seed of every random generator the trainer uses (initialisation, sampling, dropout).
+        members: Trainings ``exact train`` runs (seeds seed .. seed + members - 1, into RUN/member_i) and that
+            ``exact eval`` / ``act_policy`` then run as one policy, their chunks averaged
+            (``exact.policy.inference.PolicyAverage``); 1 = one policy in RUN, as the paper.
 
     Inference:
         temporal_ensemble_m: Decay m of the ensemble weights w_i = exp(-m * i), i = 0 the oldest prediction: ACT's
@@ -175,6 +178,7 @@ class PolicyConfig:
     training_steps: int = 30000
     grad_clip_norm: float = 0.0
     seed: int = 0
+    members: int = 1
     # inference
     temporal_ensemble_m: float = 0.01
     temporal_ensemble_mode: str = 'ensemble'
@@ -215,7 +219,7 @@ class PolicyConfig:
         if not 0.0 <= self.augment_state_noise < 10.0:
             raise ValueError(f'augment_state_noise: must be in [0, 10) (normalised units), got '
                              f'{self.augment_state_noise}')
-        for name in ('state_dim', 'action_dim', 'chunk_size', 'hidden_dim', 'num_heads', 'ff_dim',
+        for name in ('state_dim', 'action_dim', 'chunk_size', 'members', 'hidden_dim', 'num_heads', 'ff_dim',
                      'encoder_layers', 'decoder_layers', 'cvae_encoder_layers', 'latent_dim',
                      'backbone_base_width', 'norm_groups', 'batch_size', 'training_steps'):
             if getattr(self, name) < 1:

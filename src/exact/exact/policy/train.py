@@ -96,9 +96,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--resume', metavar='CKPT', help='continue from this checkpoint (e.g. RUN/checkpoint.pt)')
     parser.add_argument('--val-episode', metavar='NAME', help='held-out bag (default: the last in sorted order)')
     parser.add_argument('--seed', type=int, help='seed of every generator (default: the config\'s)')
-    parser.add_argument('--members', type=int, default=1, metavar='N', help='train N policies, seeds SEED .. '
-                        'SEED + N - 1, into RUN/member_0 .. member_N-1; exact eval and act_policy run such a run as '
-                        'their average (PolicyAverage; default 1: one policy in RUN)')
+    parser.add_argument('--members', type=int, metavar='N', help='train N policies, seeds SEED .. SEED + N - 1, '
+                        'into RUN/member_0 .. member_N-1; exact eval and act_policy run such a run as their average '
+                        '(PolicyAverage; default: the config\'s members, 1 = one policy in RUN)')
     parser.add_argument('--streams', nargs='+', metavar='STREAM', help='override the task\'s image streams')
     parser.add_argument('--action-mode', choices=('valve', 'joint'), help='override the task\'s action mode')
     parser.add_argument('--val-every', type=int, metavar='N', help='validate every N steps (default: steps/20, '
@@ -121,24 +121,24 @@ def run(args: argparse.Namespace) -> int:
         return 2
     from exact.config import ConfigError
     from exact.data.bagio import BagError
-    from exact.policy.checkpoint import CheckpointError
-
-    if args.members < 1:
-        print(f'exact train: --members must be >= 1, got {args.members}', file=sys.stderr)
-        return 2
-    if args.members > 1 and args.resume is not None:
-        print('exact train: --members with --resume: resume each RUN/member_i on its own', file=sys.stderr)
-        return 2
-    from exact.policy.checkpoint import MEMBER_PREFIX
+    from exact.policy.checkpoint import MEMBER_PREFIX, CheckpointError
     from exact.policy.config import load_policy_config
 
     try:
-        seed0 = args.seed
-        if args.members > 1 and seed0 is None:
-            seed0 = load_policy_config(args.config).seed
-        for i in range(args.members):
-            out = Path(args.out) / f'{MEMBER_PREFIX}{i}' if args.members > 1 else args.out
-            seed = args.seed if args.members == 1 else seed0 + i
+        given = load_policy_config(args.config) if args.config is not None else None
+        members = args.members if args.members is not None else (
+            given.members if given is not None and args.resume is None else 1)
+        if members < 1:
+            print(f'exact train: --members must be >= 1, got {members}', file=sys.stderr)
+            return 2
+        if members > 1 and args.resume is not None:
+            print('exact train: --members with --resume: resume each RUN/member_i on its own (--members 1)',
+                  file=sys.stderr)
+            return 2
+        seed0 = args.seed if args.seed is not None else (given.seed if given is not None else None)
+        for i in range(members):
+            out = Path(args.out) / f'{MEMBER_PREFIX}{i}' if members > 1 else args.out
+            seed = args.seed if members == 1 else seed0 + i
             result = train(args.config, args.task, args.data, out, resume=args.resume, steps=args.steps,
                            val_episode=args.val_episode, seed=seed, streams=args.streams,
                            action_mode=args.action_mode, val_every=args.val_every,
@@ -146,7 +146,7 @@ def run(args: argparse.Namespace) -> int:
                            min_steps=args.min_steps, deterministic=args.deterministic, progress=not args.no_progress)
             if result.metrics.get('rank') == 0:
                 m = result.metrics
-                who = f'member {i + 1}/{args.members} (seed {seed}): ' if args.members > 1 else ''
+                who = f'member {i + 1}/{members} (seed {seed}): ' if members > 1 else ''
                 print(f'{who}{m["task"]}: {m["steps"]} steps, train L1 {m["final"]["l1"]:.4f}, validation L1 '
                       f'{m["val_l1"]:.4f} (best {m["best_val_l1"]:.4f} at step {m["best_step"]}), '
                       f'{m["samples_per_s"]:.1f} samples/s, {m["wall_time_s"] / 60:.1f} min; wrote '
