@@ -1,10 +1,10 @@
 # Small ACT policy for two CPU cores: trains a reach policy (8 episodes x ~180 steps) in minutes.
 # Same structure as paper.yaml (Table II's KL weight and chunk kept), smaller images, widths and depths.
 # Every field is documented in exact/policy/config.py (PolicyConfig); units in brackets.
-# Four decisions beyond the paper (all off in paper.yaml): valve actions are learned as the effective lever
+# Five decisions beyond the paper (all off in paper.yaml): valve actions are learned as the effective lever
 # past the valves' dead zones, the operator's pauses are left out of training, the loss is L2 (the mean of
-# the demonstrated actions) instead of L1, and the ensembling weighs the newest chunk more (m = -0.2 instead of
-# 0.01); see the README's policy section for what each does to closed loop.
+# the demonstrated actions) instead of L1, the ensembling weighs the newest chunk more (m = -0.2 instead of
+# 0.01), and three trainings run averaged (members: 3); see the README's policy section for what each does.
 
 # --- inputs and outputs ---
 image_streams: [camera]    # reach; dig_dump and dig_dump_return: [camera, dig, dump]
