@@ -198,7 +198,7 @@ def evaluate(checkpoint: str | Path | Sequence[str | Path], data: str | Path | S
             ACT runs them as one ``PolicyAverage`` (the first gives the held-out episode, the output directory
             and the normalisation of the offline metrics; all must be of the same task and fit together).
         data: Bags / directories of bags the policy was trained on (with the held-out episode).
-        out_dir: Output directory (default: ``eval`` next to the checkpoint).
+        out_dir: Output directory (default: ``eval`` in the (first) run directory, or next to the checkpoint file).
         task: Task; default the checkpoint's (``extra['task']``, written by the trainer); must agree with it.
         episode: Bag (name) for the offline protocol; default the held-out one.
         valve_model: Valve-model YAML (or plant name) of the offline integration; default Eq. 1.
@@ -249,7 +249,8 @@ def evaluate(checkpoint: str | Path | Sequence[str | Path], data: str | Path | S
     if cfg.action_mode != expected_mode:
         _note(f'{ckpt_path}: action_mode {cfg.action_mode!r} differs from task {task}\'s {expected_mode!r}; '
               f'evaluating as {cfg.action_mode!r}')
-    out = Path(out_dir) if out_dir is not None else ckpt_path.parent / 'eval'
+    first = Path(paths[0])
+    out = Path(out_dir) if out_dir is not None else (first if first.is_dir() else ckpt_path.parent) / 'eval'
     closed_cfg = ClosedLoopConfig(episodes=episodes, seed_base=seed_base, plant=plant,
                                   render_resolution=render_resolution, lidar_beams=lidar_beams,
                                   jpeg_quality=jpeg_quality, max_steps=max_steps, still_s=still_s)
