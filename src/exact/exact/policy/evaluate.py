@@ -416,16 +416,12 @@ def default_change(chunk_size: int) -> Execution:
 
 def resolve_checkpoint(path: str | Path) -> Path:
     """A run directory -> its ``checkpoint.pt`` (the final weights; ``best.pt`` was selected on the very episode
-    the offline protocol replays); a file is returned as it is."""
-    p = Path(path)
-    if p.is_dir():
-        for name in ('checkpoint.pt', 'best.pt'):
-            if (p / name).is_file():
-                return p / name
-        raise EvalError(f'{p}: no checkpoint.pt or best.pt in this run directory')
-    if not p.exists():
-        raise EvalError(f'{p}: no such checkpoint or run directory')
-    return p
+    the offline protocol replays); a file is returned as it is; a run of several members is refused (one
+    checkpoint is wanted: the chunk-1 baseline)."""
+    files = _run_files(path)
+    if len(files) > 1:
+        raise EvalError(f'{path}: a run of {len(files)} members; one checkpoint is needed here')
+    return files[0]
 
 
 def _resolve_task(ckpt: Checkpoint, task: str | None) -> str:
