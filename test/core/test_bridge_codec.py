@@ -108,13 +108,14 @@ def test_counter_wraps_and_repeats_are_refused(codec, buses):
 def test_heartbeat_round_trip(codec):
     rx = ValveCodec()
     for counter, (state, age, want) in enumerate(
-        [(0, None, None), (1, 0.0, 0.0), (2, 0.123, 0.12), (3, 2.54, 2.54), (4, 2.55, None), (1, math.inf, None)]
+        [(0, None, None), (1, 0.0, 0.0), (2, 0.123, 0.12), (3, 2.54, 2.54), (4, 2.55, None), (1, math.inf, None),
+         (5, 0.05, 0.05)]
     ):
         frame = rx.decode(codec.encode_heartbeat(state, counter, age))
         assert isinstance(frame, Heartbeat) and frame.state == state and frame.counter == counter
         assert (frame.command_age is None) if want is None else frame.command_age == pytest.approx(want)
     with pytest.raises(EncodeError, match='state'):
-        codec.encode_heartbeat(5, 0)
+        codec.encode_heartbeat(6, 0)  # states 0..5 (5 = OPERATOR)
     with pytest.raises(EncodeError, match='negative'):
         codec.encode_heartbeat(1, 0, -0.1)
 

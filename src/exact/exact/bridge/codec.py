@@ -51,6 +51,7 @@ def default_dbc_path() -> Path:
 #: DBC message names the codec needs.
 VALVE_MESSAGE = 'ValveCommand'
 RC_MESSAGE = 'RcCommand'
+RC_STATUS_MESSAGE = 'RcStatus'
 HEARTBEAT_MESSAGE = 'BridgeHeartbeat'
 #: Signal names every protected message carries.
 COUNTER_SIGNAL = 'counter'
@@ -70,6 +71,8 @@ REJECT_REASONS: tuple[str, ...] = (
     'checksum',  # CRC mismatch
     'out_of_range',  # a signal outside its DBC range (e.g. valve raw 16381..16383)
     'counter_repeat',  # same counter as the previous frame of that id: frozen sender
+    'counter_backwards',  # counter 8..15 steps behind the previous one (modulo 16): a replay or a second sender
+    'stale_frame',  # timestamp older than the receiver's limit (checked by the caller: ValveBridge.on_frame)
 )
 
 
@@ -148,6 +151,26 @@ class Heartbeat:
     counter: int
     timestamp: float
     arbitration_id: int
+
+
+@dataclass(frozen=True)
+class RcStatus:
+    """A decoded ``RcStatus`` frame of the operator's remote control.
+
+    Attributes:
+        enable: the autonomy enable (dead-man) switch is held.
+        estop: the emergency-stop button is pressed.
+        counter: rolling counter [0..15].
+        timestamp: the frame's timestamp [s].
+        arbitration_id: 29-bit identifier.
+    """
+
+    enable: bool
+    estop: bool
+    counter: int
+    timestamp: float
+    arbitration_id: int
+    kind: str = 'rc_status'
 
 
 @dataclass(frozen=True)
@@ -249,13 +272,15 @@ class ValveCodec:
         self.valve = _layout(self.db, VALVE_MESSAGE, self.dbc_path)
         self.rc = _layout(self.db, RC_MESSAGE, self.dbc_path)
         self.heartbeat = _layout(self.db, HEARTBEAT_MESSAGE, self.dbc_path)
+        self.rc_status = _layout(self.db, RC_STATUS_MESSAGE, self.dbc_path)
         for lay in (self.valve, self.rc):
             names = [s.name for s in lay.message.signals]
             missing = [j for j in JOINT_NAMES if j not in names]
             if missing:
                 raise ValueError(f'{self.dbc_path}: message {lay.name} lacks valve signal(s) {missing}')
-        self._by_id = {lay.frame_id: lay for lay in (self.valve, self.rc, self.heartbeat)}
-        self._kind = {self.valve.frame_id: 'valve', self.rc.frame_id: 'rc', self.heartbeat.frame_id: 'heartbeat'}
+        self._by_id = {lay.frame_id: lay for lay in (self.valve, self.rc, self.heartbeat, self.rc_status)}
+        self._kind = {self.valve.frame_id: 'valve', self.rc.frame_id: 'rc', self.heartbeat.frame_id: 'heartbeat',
+                      self.rc_status.frame_id: 'rc_status'}
         #: Frames decoded, by kind (``'valve'``, ``'rc'``, ``'heartbeat'``).
         self.decoded: Counter[str] = Counter()
         #: Frames refused, by reason (``REJECT_REASONS``).
@@ -315,6 +340,19 @@ class ValveCodec:
         """Encode an ``RcCommand`` frame (what the RC receiver sends; for tests and simulators)."""
         return self._encode_valves(self.rc, values, counter, timestamp)
 
+    def encode_rc_status(self, enable: bool, counter: int, estop: bool = False, timestamp: float = 0.0) -> can.Message:
+        """Encode an ``RcStatus`` frame (the RC's autonomy enable and e-stop; for tests and simulators)."""
+        lay = self.rc_status
+        cnt = _check_counter(counter, lay.name)
+        for name, v in (('autonomy_enable', enable), ('estop', estop)):
+            if not isinstance(v, (bool, np.bool_)):
+                raise EncodeError(f'{lay.name}.{name}: expected true or false, got {v!r}')
+        data = {'autonomy_enable': int(enable), 'estop': int(estop), 'reserved': 0, COUNTER_SIGNAL: cnt,
+                CHECKSUM_SIGNAL: 0}
+        payload = lay.message.encode(data, scaling=False, strict=True)
+        return can.Message(timestamp=timestamp, arbitration_id=lay.frame_id, is_extended_id=True, dlc=lay.length,
+                           data=self._seal(lay, payload))
+
     def encode_heartbeat(
         self, state: int, counter: int, command_age: float | None = None, timestamp: float = 0.0
     ) -> can.Message:
@@ -351,11 +389,13 @@ class ValveCodec:
         )
 
     # ------------------------------------------------------------------ decoding
-    def check(self, msg: can.Message) -> ValveFrame | Heartbeat:
+    def check(self, msg: can.Message) -> ValveFrame | Heartbeat | RcStatus:
         """Decode ``msg`` or raise ``FrameError`` naming why it cannot be trusted.
 
         Checks, in order: frame type, known extended id, DLC, CRC, every signal within its DBC range,
-        counter not repeating the previous accepted frame of that id (if ``check_counter``).
+        counter advancing from the previous accepted frame of that id (if ``check_counter``): the same value
+        is refused (``counter_repeat``), 8..15 steps modulo 16 count as backwards (``counter_backwards``: a
+        replay or a second sender), 2..7 steps as a gap (accepted, counted in ``counter_skips``).
         Nothing is counted here; ``decode`` counts.
         """
         if msg.is_error_frame:
@@ -382,10 +422,18 @@ class ValveCodec:
             if not lo <= v <= hi:
                 raise FrameError('out_of_range', f'{lay.name}.{name}: raw {v} outside {lo}..{hi}')
         counter = int(fields[COUNTER_SIGNAL])
-        if self.check_counter and self._last_counter.get(lay.frame_id) == counter:
-            raise FrameError('counter_repeat', f'{lay.name}: counter {counter} repeated (frozen sender?)')
+        last = self._last_counter.get(lay.frame_id)
+        if self.check_counter and last is not None:
+            step = (counter - last) % COUNTER_MODULO
+            if step == 0:
+                raise FrameError('counter_repeat', f'{lay.name}: counter {counter} repeated (frozen sender?)')
+            if step >= COUNTER_MODULO // 2:
+                raise FrameError('counter_backwards', f'{lay.name}: counter {counter} after {last} '
+                                 '(backwards: a replayed frame or a second sender)')
         kind = self._kind[lay.frame_id]
         ts = float(msg.timestamp)
+        if kind == 'rc_status':
+            return RcStatus(bool(fields['autonomy_enable']), bool(fields['estop']), counter, ts, lay.frame_id)
         if kind == 'heartbeat':
             age_raw = int(fields['command_age'])
             age = None if age_raw >= COMMAND_AGE_NONE_RAW else age_raw * 0.01
@@ -393,7 +441,7 @@ class ValveCodec:
         values = tuple(int(fields[j]) for j in JOINT_NAMES)
         return ValveFrame(kind, values, counter, ts, lay.frame_id)  # type: ignore[arg-type]
 
-    def decode(self, msg: can.Message) -> ValveFrame | Heartbeat | None:
+    def decode(self, msg: can.Message) -> ValveFrame | Heartbeat | RcStatus | None:
         """Decode ``msg``; ``None`` (reason counted in ``rejected``, text in ``last_error``) if refused.
 
         A refused frame never yields a command. Frames of ids not in the DBC are counted as
@@ -419,5 +467,5 @@ class ValveCodec:
         self._last_counter.clear()
 
     def kind_of(self, arbitration_id: int) -> str | None:
-        """``'valve'``, ``'rc'``, ``'heartbeat'`` or ``None`` for an identifier."""
+        """``'valve'``, ``'rc'``, ``'rc_status'``, ``'heartbeat'`` or ``None`` for an identifier."""
         return self._kind.get(arbitration_id)

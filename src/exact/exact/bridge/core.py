@@ -2,13 +2,18 @@
 
 ``ValveBridge`` is everything the ``can_bridge`` lifecycle node needs, so the node only converts
 messages and wires timers: call ``submit`` from the ValveCommand subscription, ``step`` from the
-control timer (it ticks the safety logic, encodes the frame with a rolling counter and sends it),
-``on_frame`` for every received frame (RC frames come back decoded), ``heartbeat`` from a slower
-timer, ``send_neutral`` on deactivate/shutdown and ``status`` for BridgeStatus.
+control timer (it feeds the operator's RC input to the safety logic, ticks it, encodes the frame with a
+rolling counter and sends it), ``on_frame`` for every received frame (RC frames come back decoded and
+update the operator's input at once), ``heartbeat`` from a slower timer, ``send_neutral`` on
+deactivate/shutdown and ``status`` for BridgeStatus.
+
+No exception leaves ``step``, ``heartbeat``, ``on_frame`` or ``send_neutral``: an error on the bus path
+(whatever its type) is counted, faults the bridge and the output goes to neutral.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -16,8 +21,19 @@ from typing import Any
 import can
 
 from exact.bridge.canlog import FrameLogger
-from exact.bridge.codec import COUNTER_MODULO, Heartbeat, ValveCodec, ValveFrame
-from exact.bridge.safety import NEUTRAL4, EventResult, SafetyConfig, SafetyStateMachine, TickResult
+from exact.bridge.codec import COUNTER_MODULO, Heartbeat, RcStatus, ValveCodec, ValveFrame
+from exact.bridge.rc import RcMonitor, RcState
+from exact.bridge.safety import (
+    _NEUTRAL_ARRAY,
+    NEUTRAL4,
+    STATE_FAULT,
+    EventResult,
+    SafetyConfig,
+    SafetyStateMachine,
+    TickResult,
+)
+
+_RC_KINDS = ('rc', 'rc_status')
 
 
 @dataclass(frozen=True)
@@ -55,6 +71,43 @@ class BridgeStatusData:
     frames_rejected: dict[str, int] = field(default_factory=dict)
     send_errors: int = 0
     foreign_valve_frames: int = 0
+    receive_errors: int = 0
+    rc: RcState | None = None
+    takeovers: int = 0
+    consent_losses: int = 0
+    arms_refused: int = 0
+    source: str = ''  # the locked command source ('' = none)
+    last_error: str = ''
+
+
+class CommandSources:
+    """Names the source of each command from what rclpy gives a subscriber.
+
+    Jazzy's message info carries no publisher GID, so a command's source is the only publisher on the topic
+    (its endpoint GID from the graph) and the publication sequence numbers of that publisher must increase:
+    several publishers, or a sequence number that does not increase (a second writer the graph does not show
+    yet), name a source that differs from the locked one, and the bridge faults.
+    """
+
+    def __init__(self) -> None:
+        self._gid: str | None = None
+        self._seq: int | None = None
+
+    def identify(self, publishers: Iterable[str], sequence: int | None) -> str | None:
+        """The source token for ``ValveBridge.submit``; ``None`` when the graph shows no publisher yet."""
+        pubs = sorted(set(publishers))
+        if not pubs:
+            return None
+        if len(pubs) > 1:
+            return f'{len(pubs)} publishers: {", ".join(pubs)}'
+        gid = pubs[0]
+        if gid != self._gid:
+            self._gid, self._seq = gid, None
+        if sequence is not None:
+            if self._seq is not None and sequence <= self._seq:
+                return f'{gid} sequence {sequence} after {self._seq} (a second writer)'
+            self._seq = sequence
+        return gid
 
 
 class ValveBridge:
@@ -85,6 +138,10 @@ class ValveBridge:
         self.rc_frames_decoded = 0
         #: ValveCommand frames with OUR identifier received from the bus: a second sender (address clash).
         self.foreign_valve_frames = 0
+        self.receive_errors = 0
+        self.last_error = ''  # text of the last error on the bus path
+        self.rc = RcMonitor(self.safety.config.rc_timeout_s)
+        self.sources = CommandSources()
         self.last_sent: tuple[int, int, int, int] = NEUTRAL4
         self._tx_counter = 0
         self._hb_counter = 0
@@ -94,9 +151,10 @@ class ValveBridge:
         return self.safety.config
 
     # ------------------------------------------------------------------ commands and events
-    def submit(self, values: Any, stamp: float, now: float) -> EventResult:
+    def submit(self, values: Any, stamp: float, now: float, stamp_now: float | None = None,
+               source: Any = None) -> EventResult:
         """A received valve command (see ``SafetyStateMachine.submit``)."""
-        return self.safety.submit(values, stamp, now)
+        return self.safety.submit(values, stamp, now, stamp_now, source)
 
     def arm(self, now: float) -> EventResult:
         return self.safety.arm(now)
@@ -122,26 +180,46 @@ class ValveBridge:
         self._tx_counter = (c + 1) % COUNTER_MODULO
         return c
 
-    def _send(self, bus: can.BusABC | None, msg: can.Message) -> tuple[bool, str]:
-        if self.logger is not None:
+    def _log(self, msg: can.Message) -> None:
+        if self.logger is None:
+            return
+        try:
             self.logger.log(msg)
+        except Exception as exc:  # noqa: BLE001 - a full disk must not stop the valve path
+            self.last_error = f'bus log write failed: {exc!r}'
+
+    def _send(self, bus: can.BusABC | None, msg: can.Message) -> tuple[bool, str]:
+        self._log(msg)
         if bus is None:
             return False, ''
         try:
             bus.send(msg, timeout=self.send_timeout_s)
-        except can.CanError as exc:
+        except Exception as exc:  # noqa: BLE001 - any driver error (CanError, OSError, ...) is a bus fault
             self.send_errors += 1
-            return False, f'CAN send failed: {exc}'
+            self.last_error = f'CAN send failed: {type(exc).__name__}: {exc}'
+            return False, self.last_error
         self.frames_sent += 1
         return True, ''
 
     def step(self, now: float, bus: can.BusABC | None = None) -> BridgeStep:
-        """One control cycle: tick the safety logic, encode the output and send it on ``bus`` (if given).
+        """One control cycle: the operator's input, the safety tick, the frame encoded and sent on ``bus``.
 
-        A send error faults the bridge (neutral from the next cycle; ``clear_fault`` to recover).
+        A send error faults the bridge (neutral from the next cycle; ``clear_fault`` to recover). An error
+        inside the logic faults it too and sends neutral at once.
         """
-        tick = self.safety.tick(now)
-        msg = self.codec.encode_valve(self.safety.output, self._next_counter(), timestamp=now)
+        try:
+            self.safety.observe_operator(self.rc.view(now), now)
+            tick = self.safety.tick(now)
+            msg = self.codec.encode_valve(self.safety.output, self._next_counter(), timestamp=now)
+        except Exception as exc:  # noqa: BLE001 - never leave the valves on a stale command
+            self.last_error = f'internal error: {type(exc).__name__}: {exc}'
+            self.safety.fault(self.last_error)
+            tick = TickResult(_NEUTRAL_ARRAY, STATE_FAULT, False, False, False, 'fault', True)
+            msg = self.neutral_message(now)
+            sent, _ = self._send(bus, msg)
+            if sent:
+                self.last_sent = NEUTRAL4
+            return BridgeStep(tick, msg, sent, self.last_error)
         sent, error = self._send(bus, msg)
         if error:
             self.safety.fault(error, now)
@@ -168,29 +246,54 @@ class ValveBridge:
         self._hb_counter = (c + 1) % COUNTER_MODULO
         msg = self.codec.encode_heartbeat(self.safety.state, c, None if age < 0 else age, timestamp=now)
         if bus is not None:
-            if self.logger is not None:
-                self.logger.log(msg)
+            self._log(msg)
             try:
                 bus.send(msg, timeout=self.send_timeout_s)
-            except can.CanError:
+            except Exception as exc:  # noqa: BLE001 - as in _send: any driver error is a bus fault
                 self.send_errors += 1
+                self.last_error = f'CAN send failed (heartbeat): {type(exc).__name__}: {exc}'
+                self.safety.fault(self.last_error, now)
         return msg
 
     # ------------------------------------------------------------------ bus input
-    def on_frame(self, msg: can.Message) -> ValveFrame | Heartbeat | None:
+    def on_frame(self, msg: can.Message, now: float | None = None,
+                 wall_now: float | None = None) -> ValveFrame | Heartbeat | RcStatus | None:
         """A frame received from the bus: decoded (RC frames to republish) or ``None`` (reason counted).
 
-        Received frames never drive the valves: RC frames are the operator's commands for recording.
+        Args:
+            msg: the frame.
+            now: steady time of receipt [s]; with it, a checked RC frame updates the operator's input at once
+                (a takeover does not wait for the next tick).
+            wall_now: the clock of ``msg.timestamp`` (python-can: wall time) [s]; with it, RC frames whose
+                timestamp is further than ``rc_timeout_s`` from it are refused (``stale_frame``).
         """
-        if self.logger is not None:
-            self.logger.log(msg)
-        frame = self.codec.decode(msg)
-        if isinstance(frame, ValveFrame):
-            if frame.kind == 'rc':
-                self.rc_frames_decoded += 1
-            else:
-                self.foreign_valve_frames += 1
-        return frame
+        self._log(msg)
+        try:
+            kind = self.codec.kind_of(msg.arbitration_id) if msg.is_extended_id else None
+            if kind in _RC_KINDS and wall_now is not None and not abs(wall_now - float(msg.timestamp)) <= self.rc.timeout_s:
+                self.codec.rejected['stale_frame'] += 1
+                self.codec.last_reason = 'stale_frame'
+                self.codec.last_error = f'stale_frame: {kind} frame stamped {wall_now - float(msg.timestamp):.3f} s ago'
+                return None
+            frame = self.codec.decode(msg)
+            if isinstance(frame, ValveFrame):
+                if frame.kind == 'rc':
+                    self.rc_frames_decoded += 1
+                else:
+                    self.foreign_valve_frames += 1
+            if isinstance(frame, (ValveFrame, RcStatus)) and frame.kind in _RC_KINDS and now is not None:
+                self.rc.on_frame(frame, now)
+                self.safety.observe_operator(self.rc.view(now), now)
+            return frame
+        except Exception as exc:  # noqa: BLE001 - a frame that breaks the decoder is a fault, not a crash
+            self.receive_error(f'decoding a received frame failed: {type(exc).__name__}: {exc}', now)
+            return None
+
+    def receive_error(self, text: str, now: float | None = None) -> None:
+        """An error while receiving (the bus's ``recv`` raised, ...): counted, FAULT (neutral)."""
+        self.receive_errors += 1
+        self.last_error = text
+        self.safety.fault(text, now)
 
     # ------------------------------------------------------------------ status
     def status(self, now: float) -> BridgeStatusData:
@@ -211,4 +314,11 @@ class ValveBridge:
             frames_rejected=dict(self.codec.rejected),
             send_errors=self.send_errors,
             foreign_valve_frames=self.foreign_valve_frames,
+            receive_errors=self.receive_errors,
+            rc=self.rc.state(now),
+            takeovers=c.takeovers,
+            consent_losses=c.consent_losses,
+            arms_refused=c.arms_refused,
+            source='' if self.safety.source is None else str(self.safety.source),
+            last_error=self.last_error,
         )

@@ -1,10 +1,12 @@
 """Safety envelope and watchdog of the valve bridge: pure logic, time passed in by the caller.
 
 Nothing here reads a clock, touches a bus or imports ROS: every method that depends on time takes
-``now`` [s] (one clock for ``now`` and the command stamps, e.g. the node's ROS clock), so the logic is
-tested exhaustively with synthetic time and the node only wires it to timers and topics.
+``now`` [s], so the logic is tested exhaustively with synthetic time and the node only wires it to timers
+and topics. Two clocks: ``now`` is a steady (monotonic) clock that drives the watchdog and the ticks;
+the command stamps are compared with ``stamp_now`` (the publishers' clock, ROS time; ``now`` if not given),
+so a stopped or jumping ROS clock (``use_sim_time``) can never hold the valves open.
 
-Rules (drive-by-wire practice, see shared notes "Drive-by-wire CAN safety practice"):
+Rules (drive-by-wire practice: the panda/openpilot safety model, ISO 13849 thinking; docs/safety.md):
 
 - Neutral (8190 = hydraulic lock) at start, on disarm, on e-stop, on fault, and whenever the last
   accepted command is older than ``watchdog_timeout_s``.
@@ -15,6 +17,15 @@ Rules (drive-by-wire practice, see shared notes "Drive-by-wire CAN safety practi
   toward neutral is applied at once ("ramp down fast"), and a move across neutral goes to neutral at
   once and then ramps away on the other side like a start from neutral (in the same tick).
 - E-stop is latched: only ``reset_estop`` clears it, and it leads to DISARMED, never to ARMED.
+- Operator consent (``require_consent``): arming needs the operator's remote control fresh, its
+  autonomy enable (dead-man) held and every lever near neutral; releasing the enable or losing the RC
+  disarms. A lever moved further than ``takeover_threshold`` from neutral while armed takes over at once:
+  the operator's command is the output from that tick on (clamped to the envelope, not slewed: the
+  operator's hand is the rate limit), state OPERATOR, and autonomy stays disarmed until the enable has
+  been released and pressed again. While not armed, a fresh RC command is forwarded the same way
+  (manual driving through the bridge); with the RC lost the output is neutral.
+- One command source: after arming, the first accepted command's ``source`` is the only one; a command
+  from another source is refused and faults the bridge (``foreign_source``).
 
 Timing bound: the output is neutral on every tick with ``now - t_cmd > watchdog_timeout_s`` (``t_cmd``
 the receipt time of the last accepted command), so with a tick period ``T`` the bus carries neutral
@@ -39,17 +50,20 @@ STATE_ARMED = 1
 STATE_WATCHDOG_NEUTRAL = 2
 STATE_ESTOP = 3
 STATE_FAULT = 4
+STATE_OPERATOR = 5
 STATE_NAMES: dict[int, str] = {
     STATE_DISARMED: 'DISARMED',
     STATE_ARMED: 'ARMED',
     STATE_WATCHDOG_NEUTRAL: 'WATCHDOG_NEUTRAL',
     STATE_ESTOP: 'ESTOP',
     STATE_FAULT: 'FAULT',
+    STATE_OPERATOR: 'OPERATOR',
 }
 
 #: Reasons a submitted command is refused, in the order they are checked.
 REJECT_REASONS: tuple[str, ...] = (
     'bad_time',  # ``now`` not finite or earlier than a previous ``now`` (also faults the bridge)
+    'foreign_source',  # armed and locked to another command source (also faults the bridge)
     'bad_shape',  # not 4 values
     'bad_type',  # a value that is not a real number (bool, str, None, ...)
     'non_finite',  # NaN or +-inf
@@ -110,6 +124,10 @@ class SafetyConfig:
             late tick never gets a larger step. Must not exceed the watchdog timeout.
         max_stamp_age_s: a command whose stamp is older than this at receipt is refused [s].
         max_future_s: a command whose stamp lies further than this in the future is refused [s].
+        rc_timeout_s: remote-control input older than this is lost (consent released) [s].
+        takeover_threshold: an RC lever further than this from neutral takes over from autonomy [counts].
+        require_consent: arming needs the operator's enable (``observe_operator``); the bridge node always
+            sets it (``exact.bridge.limits.narrow``); off for the pure logic's own tests and tools.
     """
 
     # ``tuple[x, ...]`` (length checked in ``__post_init__``) rather than ``tuple[x, x, x, x]``: the
@@ -121,6 +139,9 @@ class SafetyConfig:
     control_period_s: float = 0.01
     max_stamp_age_s: float = 0.2
     max_future_s: float = 0.05
+    rc_timeout_s: float = 0.2
+    takeover_threshold: int = 1000
+    require_consent: bool = False
 
     def __post_init__(self) -> None:
         lo = _four(self.envelope_min, 'envelope_min', int)
@@ -137,13 +158,18 @@ class SafetyConfig:
         for joint, r in zip(JOINT_NAMES, rate):
             if not (math.isfinite(r) and r > 0):
                 raise ValueError(f'slew_rate.{joint}: {r} must be a positive finite number [counts/s]')
-        for name in ('watchdog_timeout_s', 'control_period_s', 'max_stamp_age_s'):
+        for name in ('watchdog_timeout_s', 'control_period_s', 'max_stamp_age_s', 'rc_timeout_s'):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, numbers.Real) or not (math.isfinite(v) and v > 0):
                 raise ValueError(f'{name}: {v!r} must be a positive finite number [s]')
         v = self.max_future_s
         if isinstance(v, bool) or not isinstance(v, numbers.Real) or not (math.isfinite(v) and v >= 0):
             raise ValueError(f'max_future_s: {v!r} must be a finite number >= 0 [s]')
+        t = self.takeover_threshold
+        if isinstance(t, bool) or not isinstance(t, numbers.Integral) or not 0 < t <= NEUTRAL:
+            raise ValueError(f'takeover_threshold: {t!r} must be an integer in 1..{NEUTRAL} [counts]')
+        if not isinstance(self.require_consent, bool):
+            raise ValueError(f'require_consent: {self.require_consent!r} must be true or false')
         if self.control_period_s > self.watchdog_timeout_s:
             raise ValueError(
                 f'control_period_s ({self.control_period_s} s) must not exceed watchdog_timeout_s '
@@ -274,8 +300,8 @@ class TickResult(NamedTuple):
         clamped: the envelope changed the target of this tick.
         slewed: the slew limit held the output back this tick.
         watchdog_tripped: the watchdog switched to neutral during this tick.
-        neutral_reason: why the output is neutral ('' when following a command): 'disarmed', 'estop',
-            'fault', 'watchdog', 'no_command'.
+        neutral_reason: why the output is neutral ('' when following a command or the operator):
+            'disarmed', 'estop', 'fault', 'watchdog', 'no_command', 'rc_lost'.
         changed: the output differs from the previous tick's output.
     """
 
@@ -303,6 +329,25 @@ class SafetyCounters:
     ticks_slewed: int = 0
     estops: int = 0  # e-stop latches (not repeated estop() calls while latched)
     faults: int = 0
+    takeovers: int = 0  # RC lever past the threshold while armed: the operator took over
+    consent_losses: int = 0  # armed, then the enable was released or the RC lost
+    arms_refused: int = 0  # arm() refused (no consent, estop, fault)
+    operator_ticks: int = 0  # ticks whose output was the operator's RC command
+
+
+@dataclass(frozen=True)
+class OperatorInput:
+    """What the operator's remote control says now (fresh, checked frames only; ``None`` = RC lost).
+
+    Attributes:
+        values: RC lever commands in ``JOINT_NAMES`` order [counts], each in 0..16380.
+        enable: the autonomy enable (dead-man) is held.
+        estop: the RC's emergency-stop button is pressed.
+    """
+
+    values: tuple[int, int, int, int]
+    enable: bool
+    estop: bool = False
 
 
 class SafetyStateMachine:
@@ -343,6 +388,12 @@ class SafetyStateMachine:
         self._last_now = -math.inf
         self._clock_fault = False
         self._last_out: tuple[int, ...] = NEUTRAL4  # output of the previous tick (for ``changed``)
+        self._stamp_last_now = -math.inf  # latest ``stamp_now`` seen (the stamp clock may stop, never matters)
+        self._operator: OperatorInput | None = None  # latest fresh RC input (observe_operator)
+        self._takeover = False  # the operator took over: OPERATOR until re-armed
+        self._rearm_block = False  # enable must be released before the next arm (after a takeover)
+        self._enable_prev = False
+        self._source: Any = None  # command source locked after arming
         self._out_array = _NEUTRAL_ARRAY
         self._out_array_of: tuple[int, ...] = NEUTRAL4
         self._detail = 'disarmed'
@@ -356,7 +407,7 @@ class SafetyStateMachine:
         if self._fault is not None:
             return STATE_FAULT
         if not self._armed:
-            return STATE_DISARMED
+            return STATE_OPERATOR if self._takeover else STATE_DISARMED
         if self._stale:
             return STATE_WATCHDOG_NEUTRAL
         return STATE_ARMED
@@ -377,6 +428,16 @@ class SafetyStateMachine:
     @property
     def fault_reason(self) -> str | None:
         return self._fault
+
+    @property
+    def source(self) -> Any:
+        """The locked command source (``None`` when not armed or nothing accepted yet)."""
+        return self._source
+
+    @property
+    def operator(self) -> OperatorInput | None:
+        """The latest RC input given to ``observe_operator`` (``None`` = lost)."""
+        return self._operator
 
     @property
     def output(self) -> tuple[int, int, int, int]:
@@ -428,6 +489,7 @@ class SafetyStateMachine:
 
     def _unarm(self) -> None:
         self._armed = False
+        self._source = None
         self._stale = False
         self._target = None
         self._target_time = None
@@ -455,18 +517,23 @@ class SafetyStateMachine:
         return EventResult(False, reason)
 
     # ------------------------------------------------------------------ inputs
-    def submit(self, values: Any, stamp: Any, now: float) -> EventResult:
+    def submit(self, values: Any, stamp: Any, now: float, stamp_now: Any = None, source: Any = None) -> EventResult:
         """Offer a received command; accepted ones become the target (see ``REJECT_REASONS``).
 
         Args:
             values: 4 valve values in ``JOINT_NAMES`` order [counts] (ints, or integral floats).
-            stamp: the command's sample time, same clock as ``now`` [s].
-            now: current time [s].
+            stamp: the command's sample time, same clock as ``stamp_now`` [s].
+            now: current steady time [s] (watchdog reference).
+            stamp_now: current time of the stamps' clock (ROS time) [s]; ``None``: ``now``.
+            source: who sent it (any hashable, e.g. the publisher's id); ``None``: not checked. Armed, the
+                first accepted command's source is locked; another one is refused and faults the bridge.
         """
         self.counters.commands_received += 1
         if not self._clock(now):
             return self._reject('bad_time')
         self._update_watchdog(now)
+        if source is not None and self._armed and self._source is not None and source != self._source:
+            return self.foreign_source(f'command from {source!r} while locked to {self._source!r}', now)
         # values: worst problem over all joints, fixed precedence
         try:
             n = len(values)
@@ -502,9 +569,12 @@ class SafetyStateMachine:
         # stamp
         if isinstance(stamp, bool) or not isinstance(stamp, numbers.Real) or not math.isfinite(stamp):
             return self._reject('bad_stamp')
-        if now - stamp > self._max_age:
+        ref = now if stamp_now is None else stamp_now
+        if isinstance(ref, bool) or not isinstance(ref, numbers.Real) or not math.isfinite(ref):
+            return self._reject('bad_stamp')
+        if ref - stamp > self._max_age:
             return self._reject('stale_stamp')
-        if stamp - now > self._max_future:
+        if stamp - ref > self._max_future:
             return self._reject('future_stamp')
         if stamp == self._last_stamp:
             return self._reject('duplicate_stamp')
@@ -517,6 +587,8 @@ class SafetyStateMachine:
             return self._reject('fault')
         if not self._armed:
             return self._reject('not_armed')
+        if source is not None and self._source is None:
+            self._source = source
         target = tuple(vals)
         self._target = target
         self._target_time = now
@@ -534,16 +606,46 @@ class SafetyStateMachine:
         self._detail = 'armed'
         return EventResult(True, 'accepted')
 
+    def consent(self) -> str:
+        """'' when the operator's consent allows arming now, else why not (always '' without ``require_consent``)."""
+        if not self.config.require_consent:
+            return ''
+        op = self._operator
+        if op is None:
+            return 'no consent: remote control lost (no fresh RC frames)'
+        if not op.enable:
+            return 'no consent: autonomy enable not held on the remote control'
+        if self._rearm_block:
+            return 'no consent: release the autonomy enable after the takeover, then press it again'
+        if self._deflected(op):
+            return 'no consent: an RC lever is deflected'
+        return ''
+
+    def _deflected(self, op: OperatorInput) -> bool:
+        t = self.config.takeover_threshold
+        for v in op.values:
+            if v - NEUTRAL > t or NEUTRAL - v > t:
+                return True
+        return False
+
     def arm(self, now: float) -> EventResult:
-        """Enable output (DISARMED -> ARMED); refused while the e-stop is latched or in FAULT."""
+        """Enable output (DISARMED -> ARMED); refused while the e-stop is latched, in FAULT or without consent."""
         if not self._clock(now):
+            self.counters.arms_refused += 1
             return EventResult(False, f'fault: {self._fault}')
-        if self._estop:
-            return EventResult(False, 'estop latched: reset_estop first (leads to DISARMED)')
-        if self._fault is not None:
-            return EventResult(False, f'fault: {self._fault} (clear_fault first)')
         if self._armed:
             return EventResult(True, 'already armed')
+        why = ''
+        if self._estop:
+            why = 'estop latched: reset_estop first (leads to DISARMED)'
+        elif self._fault is not None:
+            why = f'fault: {self._fault} (clear_fault first)'
+        else:
+            why = self.consent()
+        if why:
+            self.counters.arms_refused += 1
+            return EventResult(False, why)
+        self._takeover = False
         self._armed = True
         self._armed_at = now
         self._stale = False
@@ -591,6 +693,50 @@ class SafetyStateMachine:
         self._set_fault(str(reason) or 'unspecified fault')
         return EventResult(True, f'fault: {self._fault}')
 
+    def foreign_source(self, reason: str, now: float | None = None) -> EventResult:
+        """A command from a second source while armed: refused (``foreign_source``) and the bridge faults."""
+        self.fault(f'second command source: {reason}', now)
+        return self._reject('foreign_source')
+
+    def observe_operator(self, op: OperatorInput | None, now: float) -> str:
+        """The RC input now (``None`` = lost); disarm, take over or arm by it. Returns what happened ('' = nothing).
+
+        Call it every tick before ``tick`` (and on every RC frame). An RC e-stop latches the e-stop; armed, a
+        lever past ``takeover_threshold`` takes over and a released enable (or a lost RC) disarms; a rising
+        edge of the enable arms when consent allows it (``consent``).
+        """
+        self._operator = op
+        enable = op is not None and op.enable
+        event = ''
+        if op is not None and op.estop and not self._estop:
+            self.estop(now)
+            event = 'estop'
+        if not self.config.require_consent:
+            self._enable_prev = enable
+            return event
+        if self._armed:
+            if op is not None and self._deflected(op):
+                self._unarm()
+                self._takeover = True
+                self._rearm_block = True
+                self.counters.takeovers += 1
+                self._detail = 'operator takeover: RC lever past the threshold, autonomy disarmed'
+                event = 'takeover'
+            elif not enable:
+                self._unarm()
+                self.counters.consent_losses += 1
+                self._detail = 'disarmed: ' + ('remote control lost' if op is None else 'autonomy enable released')
+                event = 'consent_lost'
+        if not enable:
+            self._rearm_block = False
+        if op is None:
+            self._takeover = False
+        if enable and not self._enable_prev and not self._armed and event == '':
+            if self.arm(now):
+                event = 'armed'
+        self._enable_prev = enable
+        return event
+
     def clear_fault(self, now: float) -> EventResult:
         """Leave FAULT to DISARMED (the e-stop latch, if set, stays).
 
@@ -611,6 +757,13 @@ class SafetyStateMachine:
         self._unarm()
         self._detail = 'estop latched' if self._estop else 'disarmed (fault cleared)'
         return EventResult(True, 'fault cleared: disarmed')
+
+    def _operator_output(self, values: tuple[int, ...]) -> tuple[int, ...]:
+        """The operator's command clamped to the envelope (no slew limit)."""
+        out = []
+        for v, a, b in zip(values, self._lo, self._hi):
+            out.append(a if v < a else b if v > b else v)
+        return tuple(out)
 
     # ------------------------------------------------------------------ control cycle
     def tick(self, now: float) -> TickResult:
@@ -650,12 +803,18 @@ class SafetyStateMachine:
                     self._target_flagged = True
                     self.counters.commands_clamped += 1
             reason = ''
+        elif state in (STATE_DISARMED, STATE_OPERATOR) and self.config.require_consent and self._operator is not None:
+            out = self._operator_output(self._operator.values)
+            self.counters.operator_ticks += 1
+            reason = ''
         else:
             out = NEUTRAL4
             if state == STATE_ARMED:
                 reason = 'no_command'
+            elif state in (STATE_DISARMED, STATE_OPERATOR) and self.config.require_consent:
+                reason = 'rc_lost'
             else:
-                reason = ('disarmed', '', 'watchdog', 'estop', 'fault')[state]
+                reason = ('disarmed', '', 'watchdog', 'estop', 'fault', 'rc_lost')[state]
         self._prev = out
         changed = out != self._last_out
         self._last_out = out
