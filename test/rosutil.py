@@ -24,9 +24,9 @@ def node_executable(package: str, name: str) -> Path:
     return path
 
 
-def start_node(package: str, name: str, *ros_args: str, **popen) -> subprocess.Popen:
-    """Start a node as its own process (same environment: localhost DDS, test domain)."""
-    cmd = [str(node_executable(package, name))]
+def start_node(package: str, name: str, *ros_args: str, prefix: tuple | list = (), **popen) -> subprocess.Popen:
+    """Start a node as its own process (same environment: localhost DDS, test domain); ``prefix``: its own args."""
+    cmd = [str(node_executable(package, name)), *prefix]
     if ros_args:
         cmd += ['--ros-args', *ros_args]
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=os.environ.copy(),

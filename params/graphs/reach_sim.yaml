@@ -1,7 +1,8 @@
 # The reach task closed loop against the simulated excavator, over DDS and CAN (python-can virtual bus).
 #   machine: sim_excavator (realistic plant, rendered camera) + can_bridge in one process (the virtual bus links
-#            threads of one process only); the bridge arms itself (simulation only) and the simulator reads the
-#            valve frames the bridge sends.
+#            threads of one process only); the simulator's RC presses the autonomy enable once the bridge is
+#            ready (rc_mode: on_ready) - the bridge arms through that consent - and the simulator reads the valve
+#            frames the bridge sends.
 #   camera:  camera_preprocessor, CompressedImage -> Image at the policy's resolution.
 #   policy:  act_policy (checkpoint given by the caller), ValveCommand -> /excavator/valve_cmd -> can_bridge.
 # Brought up by `python -m exact_ros.demo` (exact_ros.bringup) or, with ROS 2 launch,
@@ -12,8 +13,9 @@ processes:
     params: [params/ros/sim_excavator.yaml, params/ros/can_bridge.yaml]
     args:
       sim_excavator: {valve_model: realistic, command_source: can, can_channel: exact_demo, sensors: render,
-                      resolution: [96, 128], lidar_every: 0, publish_elevation: false}
-      can_bridge: {can_interface: virtual, can_channel: exact_demo, auto_arm: true}
+                      resolution: [96, 128], lidar_every: 0, publish_elevation: false,
+                      rc_mode: on_ready}
+      can_bridge: {can_interface: virtual, can_channel: exact_demo}
   - name: camera
     executable: camera_preprocessor
     params: [params/ros/camera_preprocessor.yaml]

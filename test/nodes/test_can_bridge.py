@@ -2,7 +2,8 @@
 
 The node runs in this process (the virtual bus reaches only the same process) with a private context, its own
 namespace and topics, driven by ``trigger_*()``; the peer bus sees every frame the node sends and injects RC
-frames. One test starts the installed console script and ends it with SIGTERM.
+frames: a simulated remote control (``SimulatedRC``, enable held) gives the operator's consent. One test starts
+the installed console scripts and ends them with SIGTERM.
 """
 
 from __future__ import annotations
@@ -31,6 +32,8 @@ from exact.bridge import (
     read_log,
     validate_log,
 )
+from exact.bridge.limits import load_limits
+from exact.bridge.rc import SimulatedRC
 from exact.constants import NEUTRAL
 from exact_msgs.msg import BridgeStatus, ValveCommand
 from exact_ros.convert import valve_msg
@@ -46,7 +49,7 @@ TIMEOUT = 10.0  # [s] for any one wait (normally a fraction of a second)
 class Rig:
     """A CanBridge node, a peer on its virtual bus and a test node with publisher, subscriptions and clients."""
 
-    def __init__(self, cli_args: list[str] | None = None, **params) -> None:
+    def __init__(self, cli_args: list[str] | None = None, rc: bool = True, **params) -> None:
         tag = uuid.uuid4().hex[:12]
         self.ns = f'/cbt{tag}'
         self.channel = f'can-bridge-{tag}-vbus'  # no trailing digits: BLF parses them as a channel number
@@ -71,6 +74,18 @@ class Rig:
         self.target: tuple[int, ...] | None = None  # published every 20 ms while set
         self.sent: list[float] = []  # stamps of published commands [s]
         self.test.create_timer(0.02, self._publish_target)
+        self.rc_sim = SimulatedRC(self.codec)  # the operator's remote control, enable held
+        self.rc_sim.enable = True
+        self.rc_running = rc
+        self.test.create_timer(self.rc_sim.period_s, self._send_rc)
+
+    def _send_rc(self) -> None:
+        if self.rc_running:
+            self.rc_sim.send(self.peer, time.time())
+
+    def rejected(self, st: BridgeStatus) -> dict[str, int]:
+        """Refused commands by reason, as the status message says (no snapshot of the live counters)."""
+        return dict(zip(st.reject_reasons, st.reject_counts))
 
     def _publish_target(self) -> None:
         if self.target is not None:
@@ -116,7 +131,14 @@ class Rig:
         self.configure()
         assert self.node.trigger_activate() == SUCCESS
         if arm:
+            self.new_status(lambda s: s.rc_state == BridgeStatus.RC_FRESH and s.rc_enable, 'the RC enable held')
             assert self.call('arm').success
+
+    def press_enable(self) -> None:
+        """Release the RC enable and press it again (each arming needs its own press)."""
+        self.rc_sim.enable = False
+        self.new_status(lambda s: s.rc_state == BridgeStatus.RC_FRESH and not s.rc_enable, 'the enable released')
+        self.rc_sim.enable = True
 
     def drive_to(self, target: tuple[int, ...], expect: tuple[int, ...] | None = None) -> int:
         """Publish ``target`` until a frame carries ``expect`` (default: exactly the target).
@@ -170,7 +192,7 @@ def test_neutral_at_configure_stream_on_activate_and_commands_refused_until_arme
     r.target = (NEUTRAL + 2000, NEUTRAL, NEUTRAL, NEUTRAL)  # while disarmed
     st = r.new_status(lambda s: s.commands_rejected >= 5, 'five refused commands')
     assert st.commands_rejected == st.commands_received and st.state == STATE_DISARMED
-    assert r.node.bridge.status(0.0).rejected_by_reason == {'not_armed': st.commands_rejected}
+    assert r.rejected(st) == {'not_armed': st.commands_rejected}  # the same snapshot: no race with the counter
     r.spin_until(lambda: len(r.frames) >= 30, '30 frames')
     assert np.all(_values(r.frames) == NEUTRAL)
     counters = np.array([f.counter for f in r.frames])
@@ -234,13 +256,16 @@ def test_estop_is_latched_through_commands_and_arming_until_reset(make_rig):
     vals = _values(r.frames[i0:])
     k = i0 + int(np.argmax(np.all(vals == NEUTRAL, axis=1)))
     assert k < i_resp and np.all(_values(r.frames[k:]) == NEUTRAL)  # neutral at once, and it stays
-    st = r.new_status()
-    assert st.state == STATE_ESTOP and r.node.bridge.status(0.0).rejected_by_reason['estop'] >= 5
+    st = r.new_status(lambda s: r.rejected(s).get('estop', 0) >= 5, 'five commands refused by the e-stop')
+    assert st.state == STATE_ESTOP
     reset = r.call('reset_estop')
     assert reset.success and 'disarmed' in reset.message
     assert r.new_status().state == STATE_DISARMED
     assert r.last() == N4
-    assert r.call('arm').success
+    refused = r.call('arm')  # the e-stop consumed the operator's press: a new one is needed
+    assert not refused.success and 'press it again' in refused.message
+    r.press_enable()  # the press arms on its own
+    r.new_status(lambda s: s.state == STATE_ARMED, 'armed by the enable press')
     r.spin_until(lambda: r.last() not in (None, N4), 'moving frames after re-arming')
 
 
@@ -267,7 +292,7 @@ def test_deactivate_sends_neutral_and_stops_the_stream(make_rig):
 
 
 def test_rc_frames_from_the_bus_are_republished(make_rig):
-    r = make_rig()
+    r = make_rig(rc=False)
     r.configure()  # inactive: RC frames are republished all the same
     values = [(NEUTRAL + 100 * k, NEUTRAL - 50 * k, 16380, 0) for k in range(5)]
     t0 = time.time()
@@ -284,7 +309,8 @@ def test_rc_frames_from_the_bus_are_republished(make_rig):
     stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in r.rc]
     assert all(t0 - 1e-3 <= s <= t1 + 1e-3 for s in stamps)  # the frames' receive time
     assert len(r.rc) == 5 and st.rc_frames_decoded == 5  # the corrupted frame is not republished
-    assert dict(r.node.bridge.codec.rejected) == {'checksum': 1, 'unknown_id': 1}
+    assert dict(r.node.bridge.codec.rejected) == {'checksum': 1}
+    assert r.node.rx_counts['other_id'] == 1  # counted and dropped by the reader thread, never decoded
     assert [f.values for f in r.frames] == [N4]  # RC frames never drive the valves
 
 
@@ -294,16 +320,15 @@ def test_bus_log_passes_offline_validation(make_rig, tmp_path, suffix):
     r = make_rig(log_file=str(path), watchdog_timeout_s=0.1)
     r.start()
     r.drive_to((NEUTRAL + 1000, NEUTRAL - 1000, NEUTRAL + 300, NEUTRAL))
-    for k in range(3):
-        r.peer.send(r.codec.encode_rc((NEUTRAL,) * 4, k))
     r.target = None
-    r.spin_until(lambda: r.last() == N4 and r.node.bridge.rc_frames_decoded == 3, 'watchdog neutral')
+    r.spin_until(lambda: r.last() == N4 and r.node.bridge.rc_frames_decoded >= 3, 'watchdog neutral')
     assert r.call('estop').success
     assert r.node.trigger_deactivate() == SUCCESS and r.node.trigger_cleanup() == SUCCESS  # closes the log
     r.drain()
     report = validate_log(path, SafetyConfig(watchdog_timeout_s=0.1))
     assert report.ok, report.violations[:5]
-    assert report.valve_frames == len(r.frames) and report.rc_frames == 3 and report.heartbeat_frames >= 1
+    assert report.valve_frames == len(r.frames) and report.heartbeat_frames >= 1
+    assert report.rc_frames == r.rc_sim.frames_sent // 2  # every RcCommand frame the RC sent is in the log
     logged = _valve_frames(path)
     assert logged[-1].values == N4 and max(abs(v - NEUTRAL) for f in logged for v in f.values) == 1000
 
@@ -319,8 +344,7 @@ def test_status_counts_sent_frames_and_refused_commands(make_rig):
     r.publish((NEUTRAL + 200,) * 4, now + 0.002)
     st = r.new_status(lambda s: s.commands_received == 5, 'five commands counted')
     assert st.commands_rejected == 3 and st.state == STATE_ARMED and 0 <= st.last_command_age < 0.2
-    assert r.node.bridge.status(0.0).rejected_by_reason == {'duplicate_stamp': 1, 'out_of_range': 1,
-                                                             'stale_stamp': 1}
+    assert r.rejected(st) == {'duplicate_stamp': 1, 'out_of_range': 1, 'stale_stamp': 1}
     st = r.new_status(lambda s: s.state == STATE_WATCHDOG_NEUTRAL, 'the watchdog')
     assert st.last_command_age > 0.2 and tuple(st.last_sent) == N4
     assert r.node.trigger_deactivate() == SUCCESS
@@ -330,42 +354,55 @@ def test_status_counts_sent_frames_and_refused_commands(make_rig):
     assert st.watchdog_trips == 1 and st.state == STATE_DISARMED
 
 
-def test_bad_parameters_fail_configure_and_are_refused_at_runtime(make_rig):
-    r = make_rig(envelope_min=[9000, 2190, 2190, 2190])
+def test_parameters_may_only_narrow_the_commissioned_limits_and_are_read_only(make_rig):
+    r = make_rig(envelope_min=[1000, 2190, 2190, 2190])  # wider than the commissioned 2190
     assert r.node.trigger_configure() == FAILURE
     assert r.node.bus is None and r.peer.recv(timeout=0.0) is None
-    assert 'envelope_min.swing' in r.node.set_parameters([Parameter('slew_rate', value=[1e4] * 4)])[0].reason
-    assert r.node.set_parameters([Parameter('envelope_min', value=[2190] * 4)])[0].successful  # the fix
-    res = r.node.set_parameters([Parameter('watchdog_timeout_s', value=-1.0),
-                                 Parameter('control_rate_hz', value=5000.0),
-                                 Parameter('log_file', value='bus.txt'),
+    res = r.node.set_parameters([Parameter('envelope_min', value=[2190] * 4),
+                                 Parameter('watchdog_timeout_s', value=3600.0),
                                  Parameter('can_channel', value='can1')])
-    assert not any(x.successful for x in res)
-    assert 'watchdog_timeout_s' in res[0].reason and 'control_rate_hz' in res[1].reason
-    assert 'log_file' in res[2].reason and 'read-only' in res[3].reason
-    with pytest.raises(ValueError, match='control_period_s'):  # 5 Hz is slower than the 0.2 s watchdog
-        check_parameters({**r.node._params(), 'control_rate_hz': 4.0})
-    r.configure()  # the corrected value applies at the next configure
-    assert r.node.bridge.config.envelope_min == (2190,) * 4 and r.last() == N4
+    assert not any(x.successful for x in res) and all('read-only' in x.reason for x in res)
+    with pytest.raises(ValueError, match='envelope_min.swing: 1000 is wider than the commissioned limit 2190'):
+        check_parameters(r.node.params, r.node.limits)
+    for name, value, text in (('watchdog_timeout_s', 0.3, 'watchdog_timeout_s: 0.3 is wider'),
+                              ('slew_rate', [3e4] * 4, 'slew_rate.swing'),
+                              ('envelope_max', [14190, 14190, 15000, 14190], 'envelope_max.stick'),
+                              ('max_future_s', 0.2, 'max_future_s'), ('control_rate_hz', 5000.0, 'control_rate_hz'),
+                              ('log_file', 'bus.txt', 'log_file'), ('auto_arm', True, 'auto_arm')):
+        p = {**r.node.params, 'envelope_min': [], name: value, 'can_interface': 'socketcan'}
+        with pytest.raises(ValueError, match=text):
+            check_parameters(p, r.node.limits)
+    with pytest.raises(ValueError, match='control_period_s'):  # 4 Hz is slower than the 0.2 s watchdog
+        check_parameters({**r.node.params, 'envelope_min': [], 'control_rate_hz': 4.0}, r.node.limits)
+    narrow = check_parameters({**r.node.params, 'envelope_min': [4190] * 4, 'watchdog_timeout_s': 0.1},
+                              r.node.limits)
+    assert narrow.envelope_min == (4190,) * 4 and narrow.watchdog_timeout_s == 0.1 and narrow.require_consent
 
 
 def test_params_file_lists_every_parameter_and_configures(make_rig):
     path = ROOT / 'params' / 'ros' / 'can_bridge.yaml'
     params = yaml.safe_load(path.read_text())['can_bridge']['ros__parameters']
     assert set(params) == {name for name, *_ in PARAMETERS}
-    assert check_parameters(params) == SafetyConfig()  # the machine file keeps the core's defaults
+    assert {name: default for name, default, _ in PARAMETERS if name not in ('can_interface',)} == \
+        {k: v for k, v in params.items() if k != 'can_interface'}  # value by value: one source for each default
+    commissioned = SafetyConfig(require_consent=True)  # params/can/safety_limits.yaml = the core's defaults
+    assert check_parameters(params, load_limits()) == commissioned
     r = make_rig(cli_args=['--ros-args', '--params-file', str(path)], can_interface='virtual')
     r.configure()
     assert r.node.get_parameter('can_interface').value == 'virtual'  # test override of socketcan
-    assert list(r.node.get_parameter('slew_rate').value) == params['slew_rate']
-    assert r.node.bridge.config == SafetyConfig()
+    assert r.node.bridge.config == commissioned
 
 
 def test_sigterm_ends_the_node_process_with_a_final_neutral_frame(tmp_path):
     tag = uuid.uuid4().hex[:12]
     log = tmp_path / 'proc.log'
-    proc = start_node('exact_ros', 'can_bridge', '-r', f'__ns:=/cbp{tag}', '-p', f'can_channel:=proc-{tag}-vbus',
-                      '-p', 'auto_arm:=true', '-p', f'command_topic:=/cbp{tag}/valve_cmd', '-p', f'log_file:={log}')
+    # the simulated excavator's RC holds the enable on the same virtual bus: one process (container)
+    proc = start_node('exact_ros', 'container', '-r', f'__ns:=/cbp{tag}', '-p', f'can_channel:=proc-{tag}-vbus',
+                      '-p', 'auto_arm:=true', '-p', f'command_topic:=/cbp{tag}/valve_cmd', '-p', f'log_file:={log}',
+                      '-p', 'rc_mode:=hold', '-p', 'command_source:=can', '-p', 'sensors:=none',
+                      '-r', f'/excavator/joint_states:=/cbp{tag}/joint_states', '-r', f'/rc/valve_cmd:=/cbp{tag}/rc',
+                      prefix=['--node', 'exact_ros.nodes.sim_excavator:SimExcavator',
+                              '--node', 'exact_ros.nodes.can_bridge:CanBridge'])
     try:
         with RosContext() as ros:
             node = ros.node('sigterm_test')
@@ -383,7 +420,7 @@ def test_sigterm_ends_the_node_process_with_a_final_neutral_frame(tmp_path):
             proc.kill()
             proc.communicate()
     assert proc.returncode == 0, out
-    assert 'auto_arm: armed' in out and 'exit: final neutral frame sent' in out, out
+    assert 'autonomy enable pressed' not in out and 'exit: final neutral frame sent' in out, out  # rc_mode hold
     report = validate_log(log)
     assert report.ok and report.valve_frames >= 5, report.summary()  # neutral, 3-frame ramp, ..., neutral
     frames = _valve_frames(log)

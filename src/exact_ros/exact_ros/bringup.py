@@ -10,7 +10,7 @@ A graph is a YAML file (``params/graphs/*.yaml``)::
       - name: machine                     # several nodes in one process (shared virtual CAN bus)
         nodes: [exact_ros.nodes.sim_excavator:SimExcavator, exact_ros.nodes.can_bridge:CanBridge]
         params: [params/ros/sim_excavator.yaml, params/ros/can_bridge.yaml]
-        args: {sim_excavator: {command_source: can}, can_bridge: {auto_arm: true}}
+        args: {sim_excavator: {command_source: can, rc_mode: on_ready}}
 
 :class:`Graph` starts every process with the environment of the workspace (DDS on loopback only, the domain
 given), prefixes and collects their output, and stops them all (SIGINT, then SIGTERM, then SIGKILL) when one dies

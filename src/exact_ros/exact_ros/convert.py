@@ -70,8 +70,49 @@ def bridge_status_msg(data, t: float) -> BridgeStatus:
     msg.last_command_age = float(data.last_command_age)
     msg.last_sent = [int(v) for v in data.last_sent]
     for name in ('frames_sent', 'commands_received', 'commands_clamped', 'commands_rejected', 'watchdog_trips',
-                 'rc_frames_decoded'):
+                 'rc_frames_decoded', 'takeovers', 'consent_losses', 'arms_refused', 'send_errors', 'receive_errors',
+                 'foreign_valve_frames'):
         setattr(msg, name, int(getattr(data, name)))
+    if data.rc is not None:
+        msg.rc_state, msg.rc_enable, msg.rc_age = int(data.rc.state), bool(data.rc.enable), float(data.rc.age_s)
+    else:
+        msg.rc_age = -1.0
+    msg.source = str(data.source)
+    msg.reject_reasons = [str(k) for k in data.rejected_by_reason]
+    msg.reject_counts = [int(v) for v in data.rejected_by_reason.values()]
+    msg.frame_reject_reasons = [str(k) for k in data.frames_rejected]
+    msg.frame_reject_counts = [int(v) for v in data.frames_rejected.values()]
+    return msg
+
+
+def bridge_diagnostics(data, status: BridgeStatus, extra: dict, name: str):
+    """/diagnostics (DiagnosticArray) of the bridge: level by state, every counter as a key/value."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+    from exact.bridge import STATE_NAMES
+
+    state = int(data.state)
+    rc_lost = data.rc is None or data.rc.state == 0
+    if state in (BridgeStatus.STATE_FAULT, BridgeStatus.STATE_ESTOP):
+        level = DiagnosticStatus.ERROR
+    elif state in (BridgeStatus.STATE_WATCHDOG_NEUTRAL, BridgeStatus.STATE_OPERATOR) or rc_lost:
+        level = DiagnosticStatus.WARN
+    else:
+        level = DiagnosticStatus.OK
+    kv = {'state': STATE_NAMES.get(state, str(state)), 'rc': 'LOST' if rc_lost else 'FRESH',
+          'rc_enable': str(bool(data.rc and data.rc.enable)), 'source': data.source or '(none)',
+          'last_error': data.last_error or '(none)', 'last_sent': str(list(data.last_sent))}
+    for field in ('frames_sent', 'commands_received', 'commands_clamped', 'commands_rejected', 'watchdog_trips',
+                  'rc_frames_decoded', 'takeovers', 'consent_losses', 'arms_refused', 'send_errors', 'receive_errors',
+                  'foreign_valve_frames'):
+        kv[field] = str(getattr(data, field))
+    kv.update({f'rejected_{k}': str(v) for k, v in data.rejected_by_reason.items()})
+    kv.update({f'frames_rejected_{k}': str(v) for k, v in data.frames_rejected.items()})
+    kv.update({f'rx_{k}': str(v) for k, v in extra.items()})
+    st = DiagnosticStatus(level=level, name=f'{name.lstrip("/")}: valve path', hardware_id='can',
+                          message=data.detail, values=[KeyValue(key=k, value=v) for k, v in kv.items()])
+    msg = DiagnosticArray(status=[st])
+    msg.header.stamp = status.header.stamp
     return msg
 
 

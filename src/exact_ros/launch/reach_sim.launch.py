@@ -31,7 +31,7 @@ def generate_launch_description() -> LaunchDescription:
              parameters=[p('sim_excavator.yaml'), p('can_bridge.yaml'),
                          {'valve_model': 'realistic', 'command_source': 'can', 'can_channel': 'exact_demo',
                           'sensors': 'render', 'resolution': [96, 128], 'lidar_every': 0,
-                          'publish_elevation': False, 'auto_arm': True, 'can_interface': 'virtual'}]),
+                          'publish_elevation': False, 'rc_mode': 'on_ready', 'can_interface': 'virtual'}]),
         Node(package='exact_ros', executable='camera_preprocessor', output='screen',
              parameters=[p('camera_preprocessor.yaml'), {'height': 96, 'width': 128}]),
         Node(package='exact_ros', executable='act_policy', output='screen',

@@ -113,6 +113,7 @@ class LogReport:
     frames: int = 0
     valve_frames: int = 0
     rc_frames: int = 0
+    rc_status_frames: int = 0
     heartbeat_frames: int = 0
     other_frames: int = 0  # ids not in the DBC (other traffic on a shared bus)
     counter_skips: int = 0  # frames missing between two ValveCommand frames (counter jumps)
@@ -165,8 +166,9 @@ def validate_log(path: str | Path, config: SafetyConfig | None = None, codec: Va
             report.other_frames += 1
             continue
         frame = codec.decode(msg)
-        if kind == 'rc':
-            report.rc_frames += 1
+        if kind in ('rc', 'rc_status'):
+            report.rc_frames += kind == 'rc'
+            report.rc_status_frames += kind == 'rc_status'
         elif kind == 'heartbeat':
             report.heartbeat_frames += 1
         else:

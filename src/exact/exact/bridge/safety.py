@@ -394,6 +394,8 @@ class SafetyStateMachine:
         self._rearm_block = False  # enable must be released before the next arm (after a takeover)
         self._enable_prev = False
         self._source: Any = None  # command source locked after arming
+        #: Arm on the rising edge of the RC enable (the node sets it while active).
+        self.arm_on_enable = False
         self._out_array = _NEUTRAL_ARRAY
         self._out_array_of: tuple[int, ...] = NEUTRAL4
         self._detail = 'disarmed'
@@ -488,6 +490,8 @@ class SafetyStateMachine:
             self._detail = f'fault: {reason}'
 
     def _unarm(self) -> None:
+        if self._operator is not None and self._operator.enable:
+            self._rearm_block = True  # an arm is consumed: the next one needs the enable released and pressed
         self._armed = False
         self._source = None
         self._stale = False
@@ -616,7 +620,7 @@ class SafetyStateMachine:
         if not op.enable:
             return 'no consent: autonomy enable not held on the remote control'
         if self._rearm_block:
-            return 'no consent: release the autonomy enable after the takeover, then press it again'
+            return 'no consent: release the autonomy enable, then press it again (each arming needs a press)'
         if self._deflected(op):
             return 'no consent: an RC lever is deflected'
         return ''
@@ -718,7 +722,6 @@ class SafetyStateMachine:
             if op is not None and self._deflected(op):
                 self._unarm()
                 self._takeover = True
-                self._rearm_block = True
                 self.counters.takeovers += 1
                 self._detail = 'operator takeover: RC lever past the threshold, autonomy disarmed'
                 event = 'takeover'
@@ -731,7 +734,7 @@ class SafetyStateMachine:
             self._rearm_block = False
         if op is None:
             self._takeover = False
-        if enable and not self._enable_prev and not self._armed and event == '':
+        if enable and not self._enable_prev and not self._armed and event == '' and self.arm_on_enable:
             if self.arm(now):
                 event = 'armed'
         self._enable_prev = enable

@@ -1,79 +1,93 @@
 """can_bridge: lifecycle node between ValveCommand topics and the excavator's CAN bus (a thin wrapper of exact.bridge).
 
-Lifecycle: configure reads and checks the parameters, opens the bus (python-can), the optional bus log and a
-``ValveBridge``, sends one neutral frame and starts receiving (RC frames -> ``rc_topic``) and ``~/status``;
-activate starts the ValveCommand stream at ``control_rate_hz`` (neutral until armed) and allows arming (``auto_arm``
-arms at once); deactivate disarms and sends neutral (the stream stops); cleanup/shutdown/error and the process exit
-(also SIGINT/SIGTERM) send a last neutral frame and close bus and log. Inactive, nothing is sent but RC frames are
-still republished and commands are refused (counted as ``not_armed``).
+Limits: the envelope, slew rates, watchdog, stamp windows, RC timeout and takeover threshold come from the
+commissioning file (``safety_limits_file``, default params/can/safety_limits.yaml) read ONCE when the process
+starts and checked against compiled-in maxima (``exact.bridge.limits``). Every parameter is read-only: set at
+launch, never at run time; the safety ones may only narrow the commissioned limits (wider: configure fails,
+naming the parameter), and a lifecycle reconfigure applies the same limits again.
 
-Time: ``now`` is the node clock, read in each callback; a command's header stamp is its ``stamp``, so publishers
-must stamp with the same clock (ROS time). At receipt a command is refused if its stamp is older than
-``max_stamp_age_s`` or more than ``max_future_s`` ahead; an accepted one drives the valves until
-``watchdog_timeout_s`` after its receipt, so at most ``max_stamp_age_s + watchdog_timeout_s + 1/control_rate_hz``
-after its stamp. A clock going backwards faults the bridge (neutral until ``~/clear_fault``).
+Consent: the bridge arms only while the operator's remote control is fresh with its autonomy enable held
+(RcStatus frame); arming happens on the enable's press (or ``~/arm`` while it is held and unused); release or RC
+loss disarms; an RC lever past the takeover threshold hands the valves to the operator at once (state OPERATOR).
+While not armed, a fresh RC command is forwarded (manual driving), else neutral. ``auto_arm`` (virtual bus only)
+arms on activate once consent is present. One command source: after arming, the only publisher on
+``command_topic`` is locked; a second one faults the bridge (neutral).
 
-Threads: the bus is polled without blocking in the control timer and every callback is in the node's default
-mutually exclusive callback group, so one callback at a time touches the ``ValveBridge`` with any executor and no
-thread of our own exists. RC frames are republished at most one control period after receipt, stamped with the
-frame's receive time (python-can timestamp: kernel time on socketcan; the node clock under sim time).
+Clocks and threads: the control tick, the watchdog and the status run on steady timers, whatever ``use_sim_time``
+says; ROS time only judges the command stamps. A reader thread takes frames off the bus (blocking ``recv``), counts
+and drops frames of ids that are not ours, and queues ours (bounded); the control tick drains that queue (bounded
+per tick) before it steps, so a flooded bus cannot delay the watchdog, and only the executor thread touches the
+``ValveBridge``. Every exception on the bus path faults the bridge (neutral attempted) and the node keeps running;
+every exit path (signal, exception, deactivate, cleanup) tries a final neutral and logs if it could not.
+Status: ``~/status`` (BridgeStatus) and ``/diagnostics``.
 """
 
 from __future__ import annotations
 
+import collections
+import threading
+import time
+
 import can
 import rclpy
 import rclpy.logging
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
-from exact.bridge import EventResult, FrameLogger, SafetyConfig, ValveBridge, ValveFrame
+from exact.bridge import STATE_ARMED, STATE_WATCHDOG_NEUTRAL, EventResult, FrameLogger, ValveBridge, ValveFrame
 from exact.bridge.canlog import LOG_SUFFIXES
-from exact.config import from_dict
+from exact.bridge.limits import SafetyLimits, load_limits, narrow
 from exact_msgs.msg import BridgeStatus, ValveCommand
-from exact_ros.convert import bridge_status_msg, from_time, valve_msg, valve_values
+from exact_ros.convert import bridge_diagnostics, bridge_status_msg, from_time, valve_msg, valve_values
 from exact_ros.node_main import shutdown_race
 
 SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
-_D = SafetyConfig()
-#: (name, default, description with units, read_only). Changes of the others apply at the next configure.
-PARAMETERS: tuple[tuple[str, object, str, bool], ...] = (
-    ('can_interface', 'virtual', 'python-can interface: virtual (tests, one process only) or socketcan', True),
-    ('can_channel', 'can0', 'CAN channel: socketcan device, or any name on the virtual bus', True),
-    ('dbc_file', '', "DBC file; '' = the repository's params/can/exact_excavator.dbc", True),
-    ('control_rate_hz', 100.0, 'ValveCommand frame and safety tick rate (0, 1000] [Hz]', False),
-    ('envelope_min', list(_D.envelope_min), 'lowest command swing, boom, stick, bucket, each <= 8190 [counts]', False),
-    ('envelope_max', list(_D.envelope_max), 'highest command swing, boom, stick, bucket, each >= 8190 [counts]', False),
-    ('slew_rate', list(_D.slew_rate),
-     'growth limit of |command - 8190| per joint, none toward 8190 [counts/s]', False),
-    ('watchdog_timeout_s', _D.watchdog_timeout_s, 'commands older than this since receipt -> neutral [s]', False),
-    ('max_stamp_age_s', _D.max_stamp_age_s, 'commands whose header stamp is older at receipt are refused [s]', False),
-    ('max_future_s', _D.max_future_s, 'commands stamped further ahead than this are refused [s]', False),
-    ('log_file', '', "bus log: .log (candump), .blf or .asc; '' = off", False),
-    ('status_rate_hz', 10.0, '~/status and BridgeHeartbeat frame rate (0, 100] [Hz]', False),
-    ('auto_arm', False, 'arm on activate (demos and simulation only)', False),
-    ('autostart', True, 'main(): configure and activate at start (false: leave it to a lifecycle manager)', True),
-    ('command_topic', '/excavator/valve_cmd', 'ValveCommand input (reliable, depth 10)', True),
-    ('rc_topic', '/rc/valve_cmd', 'decoded remote-control frames, ValveCommand output', True),
+#: (name, default, description with units). All read-only. Safety values: 0 / [] = the commissioned limit.
+PARAMETERS: tuple[tuple[str, object, str], ...] = (
+    ('can_interface', 'virtual', 'python-can interface: virtual (tests, one process only) or socketcan'),
+    ('can_channel', 'can0', 'CAN channel: socketcan device, or any name on the virtual bus'),
+    ('dbc_file', '', "DBC file; '' = the repository's params/can/exact_excavator.dbc"),
+    ('safety_limits_file', '', "commissioning file, read once at start; '' = params/can/safety_limits.yaml"),
+    ('control_rate_hz', 100.0, 'ValveCommand frame and safety tick rate (0, 1000] [Hz]'),
+    ('envelope_min', [], 'narrower lowest command swing, boom, stick, bucket [counts]; [] = commissioned'),
+    ('envelope_max', [], 'narrower highest command per joint [counts]; [] = commissioned'),
+    ('slew_rate', [], 'narrower growth limit of |command - 8190| per joint [counts/s]; [] = commissioned'),
+    ('watchdog_timeout_s', 0.0, 'narrower: commands older than this since receipt -> neutral [s]; 0 = commissioned'),
+    ('max_stamp_age_s', 0.0, 'narrower: commands stamped longer ago at receipt are refused [s]; 0 = commissioned'),
+    ('max_future_s', -1.0, 'narrower: commands stamped further ahead are refused [s]; -1 = commissioned'),
+    ('rc_timeout_s', 0.0, 'narrower: RC frames older than this = RC lost [s]; 0 = commissioned'),
+    ('takeover_threshold', 0, 'narrower: RC lever deflection that takes over [counts]; 0 = commissioned'),
+    ('log_file', '', "bus log: .log (candump), .blf or .asc; '' = off"),
+    ('status_rate_hz', 10.0, '~/status, /diagnostics and BridgeHeartbeat frame rate (0, 100] [Hz]'),
+    ('auto_arm', False, 'arm on activate once the RC enable is held (can_interface virtual only)'),
+    ('autostart', True, 'main(): configure and activate at start (false: leave it to a lifecycle manager)'),
+    ('command_topic', '/excavator/valve_cmd', 'ValveCommand input (reliable, depth 10)'),
+    ('rc_topic', '/rc/valve_cmd', 'decoded remote-control frames, ValveCommand output'),
 )
-_MAX_RX_PER_TICK = 256  # frames read per control tick (a 1 Mbit/s bus carries < 100 per 10 ms)
+_UNSET = {'envelope_min': [], 'envelope_max': [], 'slew_rate': [], 'watchdog_timeout_s': 0.0,
+          'max_stamp_age_s': 0.0, 'max_future_s': -1.0, 'rc_timeout_s': 0.0, 'takeover_threshold': 0}
+_RX_QUEUE = 1024  # frames of our ids waiting for the control tick (oldest dropped, counted)
+_MAX_RX_PER_TICK = 64  # frames handled per control tick (the RC sends 2 per 20 ms)
 
 
-def check_parameters(p: dict) -> SafetyConfig:
-    """The SafetyConfig of parameter values ``p``; ValueError naming the parameter if one is wrong."""
+def check_parameters(p: dict, limits: SafetyLimits):
+    """The SafetyConfig of parameter values ``p`` narrowing ``limits``; ValueError naming the parameter."""
     for name, hi in (('control_rate_hz', 1000.0), ('status_rate_hz', 100.0)):
         if not 0 < p[name] <= hi:
             raise ValueError(f'parameter {name}: {p[name]} must lie in (0, {hi}] [Hz]')
     if p['log_file'] and not p['log_file'].lower().endswith(LOG_SUFFIXES):
         raise ValueError(f"parameter log_file: {p['log_file']!r} must end in one of {LOG_SUFFIXES} or be ''")
-    fields = ('envelope_min', 'envelope_max', 'slew_rate', 'watchdog_timeout_s', 'max_stamp_age_s', 'max_future_s')
-    values = {k: list(p[k]) if k in fields[:3] else p[k] for k in fields}
-    values['control_period_s'] = 1.0 / p['control_rate_hz']
+    if p['auto_arm'] and p['can_interface'] != 'virtual':
+        raise ValueError(f"parameter auto_arm: true is allowed only with can_interface virtual, not "
+                         f"{p['can_interface']!r} (on the machine the operator arms with the RC enable)")
+    wanted = {k: (None if p[k] == u else p[k]) for k, u in _UNSET.items()}
     try:
-        return from_dict(SafetyConfig, values, 'parameters')
+        return narrow(limits, wanted, 1.0 / p['control_rate_hz'])
     except ValueError as exc:
         if 'control_period_s' not in str(exc):
             raise
@@ -85,34 +99,33 @@ class CanBridge(LifecycleNode):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('can_bridge', **kwargs)
-        for name, default, text, read_only in PARAMETERS:
-            self.declare_parameter(name, default, ParameterDescriptor(description=text, read_only=read_only))
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        for name, default, text in PARAMETERS:
+            self.declare_parameter(name, default, ParameterDescriptor(
+                description=text, read_only=True, dynamic_typing=isinstance(default, list)))
+        self.params = {name: self.get_parameter(name).value for name, *_ in PARAMETERS}
+        self.limits = load_limits(self.params['safety_limits_file'] or None)  # once per process
         self.bridge: ValveBridge | None = None
         self.bus: can.BusABC | None = None
         self._log: FrameLogger | None = None
         self._active = False
+        self._auto_arm_pending = False
         self._entities: list = []  # (destroy function, entity) of what configure created
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._rx: collections.deque = collections.deque(maxlen=_RX_QUEUE)
+        self._rx_ids: frozenset[int] = frozenset()
+        self.rx_counts = {'other_id': 0, 'dropped': 0}  # written by the reader thread only (keys fixed)
+        self._reader: threading.Thread | None = None
+        self._stop = threading.Event()
 
-    def _now(self) -> float:
+    def _ros_now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
-
-    def _params(self) -> dict:
-        return {name: self.get_parameter(name).value for name, *_ in PARAMETERS}
-
-    def _on_set_parameters(self, params: list) -> SetParametersResult:
-        try:
-            check_parameters({**self._params(), **{q.name: q.value for q in params}})
-        except ValueError as exc:
-            return SetParametersResult(successful=False, reason=str(exc))
-        return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------------ lifecycle
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
-        p = self._params()
+        p = self.params
         what = ''  # the errors of check_parameters name the parameter
         try:
-            config = check_parameters(p)
+            config = check_parameters(p, self.limits)
             what = f"log file {p['log_file']}: "
             self._log = FrameLogger(p['log_file']) if p['log_file'] else None
             what = f"DBC {p['dbc_file'] or '(default)'}: "
@@ -123,33 +136,39 @@ class CanBridge(LifecycleNode):
             self.get_logger().error(f'configure failed: {what}{exc}')
             self.close_bus('configure failed')
             return FAILURE
-        self.bridge.send_neutral(self.bus, self._now())
+        self.bridge.send_neutral(self.bus, time.monotonic())
+        codec = self.bridge.codec
+        self._rx_ids = frozenset(lay.frame_id for lay in (codec.rc, codec.rc_status, codec.valve, codec.heartbeat))
+        self._stop.clear()
+        self._reader = threading.Thread(target=self._read_bus, name='can_bridge_rx', daemon=True)
+        self._reader.start()
         keep = self._entities.append
         self._status_pub = self.create_publisher(BridgeStatus, '~/status', 10)
+        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self._rc_pub = self.create_publisher(ValveCommand, p['rc_topic'], 10)
-        keep((self.destroy_publisher, self._status_pub))
-        keep((self.destroy_publisher, self._rc_pub))
+        for pub in (self._status_pub, self._diag_pub, self._rc_pub):
+            keep((self.destroy_publisher, pub))
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         keep((self.destroy_subscription, self.create_subscription(ValveCommand, p['command_topic'], self._on_cmd, qos)))
         for name, action in (('arm', self._arm), ('disarm', self.bridge.disarm), ('estop', self._estop),
                              ('reset_estop', self.bridge.reset_estop), ('clear_fault', self.bridge.clear_fault)):
             keep((self.destroy_service, self.create_service(Trigger, f'~/{name}', self._trigger(name, action))))
-        keep((self.destroy_timer, self.create_timer(1.0 / p['control_rate_hz'], self._on_control)))
-        keep((self.destroy_timer, self.create_timer(1.0 / p['status_rate_hz'], self._on_status)))
-        self._auto_arm = bool(p['auto_arm'])
-        self.get_logger().info(f"bus {p['can_interface']}:{p['can_channel']} open, DBC {self.bridge.codec.dbc_path}, "
-                               f"log {p['log_file'] or 'off'}; neutral frame sent")
+        keep((self.destroy_timer, self.create_timer(1.0 / p['control_rate_hz'], self._on_control, clock=self._steady)))
+        keep((self.destroy_timer, self.create_timer(1.0 / p['status_rate_hz'], self._on_status, clock=self._steady)))
+        self.get_logger().info(f"bus {p['can_interface']}:{p['can_channel']} open, DBC {codec.dbc_path}, limits "
+                               f"{self.limits.source}, log {p['log_file'] or 'off'}; neutral frame sent")
         return SUCCESS
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         self._active = True
-        if self._auto_arm:
-            self.get_logger().warning(f'auto_arm: {self.bridge.arm(self._now()).reason}')
+        self.bridge.safety.arm_on_enable = True
+        self._auto_arm_pending = bool(self.params['auto_arm'])
         return SUCCESS
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
         self._active = False
-        self.bridge.send_neutral(self.bus, self._now())
+        self.bridge.safety.arm_on_enable = False
+        self.bridge.send_neutral(self.bus, time.monotonic())
         self.get_logger().info('deactivated: disarmed, neutral frame sent')
         return SUCCESS
 
@@ -165,60 +184,124 @@ class CanBridge(LifecycleNode):
         self.close_bus('error')
         return SUCCESS
 
+    def _exit_logger(self):
+        # after SIGINT/SIGTERM the context is down: a logger without a rosout publisher
+        return self.get_logger() if self.context.ok() else rclpy.logging.get_logger(f'{self.get_name()}.exit')
+
     def close_bus(self, reason: str) -> None:
         """Send a last neutral frame, then close bus and log and remove topics/services/timers (idempotent)."""
         self._active = False
+        self._stop.set()
+        log = self._exit_logger()
         if self.bridge is not None and self.bus is not None:
-            sent = self.bridge.send_neutral(self.bus, self._now())
-            # after SIGINT/SIGTERM the context is down: a logger without a rosout publisher
-            log = self.get_logger() if self.context.ok() else rclpy.logging.get_logger(f'{self.get_name()}.exit')
-            log.info(f"{reason}: final neutral frame {'sent' if sent else 'NOT sent'}, bus closed")
+            sent = self.bridge.send_neutral(self.bus, time.monotonic())  # never raises
+            if sent:
+                log.info(f'{reason}: final neutral frame sent, bus closed')
+            else:
+                log.error(f'{reason}: final neutral frame NOT sent ({self.bridge.last_error or "no bus"}), bus closed')
         for destroy, entity in self._entities:
-            destroy(entity)
+            try:
+                destroy(entity)
+            except Exception as exc:  # noqa: BLE001 - the context may be gone; the bus must still close
+                log.warning(f'{reason}: could not destroy {entity}: {exc}')
         self._entities = []
-        if self.bus is not None:
-            self.bus.shutdown()
-        if self._log is not None:
-            self._log.close()
+        if self._reader is not None:
+            self._reader.join(timeout=1.0)
+            self._reader = None
+        for what, close in (('bus', getattr(self.bus, 'shutdown', None)), ('log', getattr(self._log, 'close', None))):
+            try:
+                if close is not None:
+                    close()
+            except Exception as exc:  # noqa: BLE001
+                log.error(f'{reason}: closing the {what} failed: {exc}')
         self.bridge = self.bus = self._log = None
 
     def destroy_node(self) -> None:
         self.close_bus('exit')
         super().destroy_node()
 
+    # ------------------------------------------------------------------ the reader thread
+    def _read_bus(self) -> None:
+        """Frames off the bus: ours queued for the control tick, others counted and dropped (never blocks it)."""
+        bus, ids, rx = self.bus, self._rx_ids, self._rx
+        while not self._stop.is_set():
+            try:
+                frame = bus.recv(timeout=0.05)
+            except Exception as exc:  # noqa: BLE001 - handed to the control tick, which faults the bridge
+                rx.append(exc)
+                self._stop.wait(0.05)  # back-off on a dead bus, not synchronisation
+                continue
+            if frame is None:
+                continue
+            if frame.arbitration_id in ids and frame.is_extended_id:
+                if len(rx) == rx.maxlen:
+                    self.rx_counts['dropped'] += 1
+                rx.append((frame, time.time()))
+            else:
+                self.rx_counts['other_id'] += 1
+
+    def _drain(self, now: float) -> None:
+        for _ in range(min(_MAX_RX_PER_TICK, len(self._rx))):
+            item = self._rx.popleft()
+            if isinstance(item, Exception):
+                self.bridge.receive_error(f'CAN receive failed: {type(item).__name__}: {item}', now)
+                self.get_logger().error(f'CAN receive failed: {item}: FAULT', throttle_duration_sec=1.0)
+                continue
+            frame, wall = item
+            decoded = self.bridge.on_frame(frame, now, wall)
+            if isinstance(decoded, ValveFrame) and decoded.kind == 'rc':
+                stamp = self._ros_now() if self.get_clock().ros_time_is_active else decoded.timestamp
+                self._rc_pub.publish(valve_msg(decoded.values, stamp))
+
     # ------------------------------------------------------------------ callbacks
-    def _on_cmd(self, msg: ValveCommand) -> None:
-        res = self.bridge.submit(valve_values(msg), from_time(msg.header.stamp), self._now())
-        if not res:
-            self.get_logger().warning(f'command refused: {res.reason}', throttle_duration_sec=1.0)
+    def _on_cmd(self, msg: ValveCommand, info: dict) -> None:
+        try:
+            source = None
+            if self.bridge.safety.state in (STATE_ARMED, STATE_WATCHDOG_NEUTRAL):  # armed: who sends matters
+                pubs = [bytes(i.endpoint_gid).hex() for i in self.get_publishers_info_by_topic(
+                    self.params['command_topic'])]
+                source = self.bridge.sources.identify(pubs, info.get('publication_sequence_number'))
+            res = self.bridge.submit(valve_values(msg), from_time(msg.header.stamp), time.monotonic(),
+                                     self._ros_now(), source)
+            if not res:
+                self.get_logger().warning(f'command refused: {res.reason}', throttle_duration_sec=1.0)
+        except Exception as exc:  # noqa: BLE001 - a bad message never kills the node
+            self.get_logger().error(f'command refused: {type(exc).__name__}: {exc}', throttle_duration_sec=1.0)
 
     def _on_control(self) -> None:
-        now = self._now()
-        if self._active:
+        try:
+            now = time.monotonic()
+            self._drain(now)
+            if not self._active:
+                return
+            if self._auto_arm_pending and not self.bridge.safety.consent():
+                self._auto_arm_pending = False
+                self.get_logger().warning(f'auto_arm: {self.bridge.arm(now).reason}')
             step = self.bridge.step(now, self.bus)
             if step.error:
                 self.get_logger().error(f'{step.error}: FAULT (neutral; ~/clear_fault)', throttle_duration_sec=1.0)
             if step.tick.watchdog_tripped:
                 self.get_logger().warning(self.bridge.safety.detail)
-        try:
-            for _ in range(_MAX_RX_PER_TICK):
-                if (frame := self.bus.recv(timeout=0.0)) is None:
-                    break
-                decoded = self.bridge.on_frame(frame)
-                if isinstance(decoded, ValveFrame) and decoded.kind == 'rc':
-                    stamp = now if self.get_clock().ros_time_is_active else decoded.timestamp
-                    self._rc_pub.publish(valve_msg(decoded.values, stamp))
-        except can.CanError as exc:
-            self.get_logger().error(f'CAN receive failed: {exc}', throttle_duration_sec=1.0)
+        except Exception as exc:  # noqa: BLE001 - ValveBridge.step never raises; this is the last line
+            self.get_logger().error(f'control tick failed: {exc}', throttle_duration_sec=1.0)
 
     def _on_status(self) -> None:
-        now = self._now()
-        msg = bridge_status_msg(self.bridge.status(now), now)
-        if not self._active:
-            msg.detail = f'inactive: {msg.detail}'
-        self._status_pub.publish(msg)
-        if self._active:
-            self.bridge.heartbeat(now, self.bus)
+        try:
+            now = time.monotonic()
+            data = self.bridge.status(now)
+            msg = bridge_status_msg(data, self._ros_now())
+            if not self._active:
+                msg.detail = f'inactive: {msg.detail}'
+            self._status_pub.publish(msg)
+            self._diag_pub.publish(bridge_diagnostics(data, msg, dict(self.rx_counts), self.get_fully_qualified_name()))
+            if self._active:
+                self.bridge.heartbeat(now, self.bus)
+                if self.bridge.safety.source is not None:  # locked: a second publisher appearing is a fault
+                    n = self.count_publishers(self.params['command_topic'])
+                    if n > 1:
+                        self.bridge.safety.foreign_source(f'{n} publishers on {self.params["command_topic"]}', now)
+        except Exception as exc:  # noqa: BLE001
+            self.get_logger().error(f'status failed: {exc}', throttle_duration_sec=1.0)
 
     def _arm(self, now: float) -> EventResult:
         return self.bridge.arm(now) if self._active else EventResult(False, 'node not active: activate it first')
@@ -230,19 +313,27 @@ class CanBridge(LifecycleNode):
 
     def _trigger(self, name: str, action):
         def callback(request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-            res = action(self._now())
-            response.success, response.message = bool(res), res.reason
+            try:
+                res = action(time.monotonic())
+                response.success, response.message = bool(res), res.reason
+            except Exception as exc:  # noqa: BLE001
+                response.success, response.message = False, f'{type(exc).__name__}: {exc}'
             if name == 'estop':
-                self.get_logger().warning(f'~/estop: {res.reason}')
+                self.get_logger().warning(f'~/estop: {response.message}')
             else:
-                self.get_logger().info(f'~/{name}: {res.reason}')
+                self.get_logger().info(f'~/{name}: {response.message}')
             return response
         return callback
 
 
 def main(args=None) -> int:
     rclpy.init(args=args)
-    node = CanBridge()
+    try:
+        node = CanBridge()
+    except Exception as exc:  # noqa: BLE001 - a bad commissioning file: say which, exit 1
+        rclpy.logging.get_logger('can_bridge').error(f'start failed: {exc}')
+        rclpy.try_shutdown()
+        return 1
     rc = 0
     try:
         if node.get_parameter('autostart').value and (node.trigger_configure() != SUCCESS
@@ -255,7 +346,8 @@ def main(args=None) -> int:
         pass
     except Exception as exc:  # noqa: BLE001 - a signal during spin_once: see node_main.shutdown_race
         if not shutdown_race(exc):
-            raise
+            node.get_logger().error(f'spin failed: {exc}')
+            rc = 1
     finally:
         node.close_bus('exit')  # the final neutral frame, also after SIGINT/SIGTERM
         node.destroy_node()

@@ -18,6 +18,12 @@ steps) and /elevation/dig, /elevation/dump (unless ``publish_elevation`` is fals
 them from /lidar/points); ``replay``: the topics ``replay_topics`` of the recorded episode ``replay_bag``, the bag's
 frame of step k at step k (its last frames repeat after its end), re-stamped. Sensor streams use ``sensor_qos``.
 Topics are the schema's; remap them with ``--ros-args -r``.
+
+Simulated remote control (``rc_mode``, on the same bus; ``exact.bridge.rc.SimulatedRC``): ``off``; ``hold``: the
+operator holds the autonomy enable from the start; ``on_ready``: the operator presses it once the bridge is
+ready (its BridgeHeartbeat frames are on the bus) - how the demo arms. RcCommand + RcStatus frames every 20 ms;
+the levers follow ``~/rc_levers`` (ValveCommand; a lever past the bridge's threshold takes over), the enable
+``~/rc_enable`` (std_srvs/SetBool).
 """
 
 from __future__ import annotations
@@ -26,13 +32,16 @@ import time
 
 import can
 from builtin_interfaces.msg import Time
+from rclpy.clock import Clock, ClockType
+from std_srvs.srv import SetBool
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import CompressedImage, Image, JointState, PointCloud2
 
-from exact.bridge import ValveCodec, ValveFrame
+from exact.bridge import Heartbeat, ValveCodec, ValveFrame
+from exact.bridge.rc import SimulatedRC
 from exact.data import schema
 from exact.data.bagio import BagError
 from exact.io.replay import DEFAULT_TOPICS
@@ -51,6 +60,7 @@ from exact_ros.convert import (
 from exact_ros.node_main import run_node
 
 SOURCES = ('valve_topic', 'can', 'joint_target')
+RC_MODES = ('off', 'hold', 'on_ready')
 QOS_NAMES = ('best_effort', 'reliable')
 _D = SimMachineConfig()
 _MAX_RX_PER_POLL = 256
@@ -83,12 +93,14 @@ PARAMETERS: tuple[tuple[str, object, str, bool], ...] = (
     ('can_channel', 'can0', 'CAN channel (command_source: can)', False),
     ('dbc_file', '', "DBC file; '' = params/can/exact_excavator.dbc", False),
     ('can_poll_rate_hz', 200.0, 'CAN receive polling rate (0, 2000] [Hz]', False),
+    ('rc_mode', 'off', "simulated remote control on the bus: 'off', 'hold' (enable held) or 'on_ready' (enable "
+                       "pressed once the bridge's heartbeat is seen)", False),
 )
 
 
 def check_parameters(p: dict) -> SimMachineConfig:
     """The SimMachineConfig of parameter values ``p``; ValueError naming the parameter if one is wrong."""
-    for name, allowed in (('command_source', SOURCES), ('sensor_qos', QOS_NAMES)):
+    for name, allowed in (('command_source', SOURCES), ('sensor_qos', QOS_NAMES), ('rc_mode', RC_MODES)):
         if p[name] not in allowed:
             raise ValueError(f'parameter {name}: {p[name]!r} is not one of {list(allowed)}')
     if not 1 <= p['jpeg_quality'] <= 100:
@@ -154,10 +166,17 @@ class SimExcavator(Node):
             self.create_subscription(ValveCommand, schema.VALVE_CMD, self._on_valve, reliable)
         elif source == 'joint_target':
             self.create_subscription(JointState, schema.JOINT_TARGET, self._on_target, reliable)
-        else:
+        if source == 'can' or p['rc_mode'] != 'off':
             self._codec = ValveCodec(p['dbc_file'] or None)
             self._bus = can.Bus(interface=p['can_interface'], channel=p['can_channel'], receive_own_messages=False)
             self.create_timer(1.0 / p['can_poll_rate_hz'], self._on_can_poll)
+        self.rc: SimulatedRC | None = None
+        if p['rc_mode'] != 'off':
+            self.rc = SimulatedRC(self._codec)
+            self.rc.enable = p['rc_mode'] == 'hold'
+            self.create_subscription(ValveCommand, '~/rc_levers', self._on_rc_levers, reliable)
+            self.create_service(SetBool, '~/rc_enable', self._on_rc_enable)
+            self.create_timer(self.rc.period_s, self._on_rc, clock=Clock(clock_type=ClockType.STEADY_TIME))
         if self.lockstep:
             self._wait_timer = self.create_timer(0.02, self._publish_initial_when_matched)
         else:
@@ -201,10 +220,32 @@ class SimExcavator(Node):
                 if (frame := self._bus.recv(timeout=0.0)) is None:
                     break
                 decoded = self._codec.decode(frame)
-                if isinstance(decoded, ValveFrame) and decoded.kind == 'valve':
+                if isinstance(decoded, ValveFrame) and decoded.kind == 'valve' and self._p['command_source'] == 'can':
                     self._command(decoded.values, 'CAN valve frame')
+                elif isinstance(decoded, Heartbeat) and self.rc is not None and self._p['rc_mode'] == 'on_ready' \
+                        and not self.rc.enable:
+                    self.rc.enable = True  # the operator sees the bridge ready and engages autonomy
+                    self.get_logger().info('simulated RC: bridge ready, autonomy enable pressed')
         except can.CanError as exc:
             self.get_logger().error(f'CAN receive failed: {exc}', throttle_duration_sec=1.0)
+
+    def _on_rc(self) -> None:
+        try:
+            self.rc.send(self._bus, time.time())
+        except (can.CanError, OSError) as exc:
+            self.get_logger().error(f'simulated RC: send failed: {exc}', throttle_duration_sec=1.0)
+
+    def _on_rc_levers(self, msg: ValveCommand) -> None:
+        values = tuple(int(v) for v in valve_values(msg))
+        if all(0 <= v <= 16380 for v in values):
+            self.rc.levers = values
+        else:
+            self.get_logger().warning(f'~/rc_levers refused: {values} outside 0..16380', throttle_duration_sec=1.0)
+
+    def _on_rc_enable(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+        self.rc.enable = bool(request.data)
+        response.success, response.message = True, f"autonomy enable {'held' if self.rc.enable else 'released'}"
+        return response
 
     # ------------------------------------------------------------------ stepping
     def _publish_initial_when_matched(self) -> None:
