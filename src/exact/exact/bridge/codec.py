@@ -56,6 +56,8 @@ HEARTBEAT_MESSAGE = 'BridgeHeartbeat'
 #: Signal names every protected message carries.
 COUNTER_SIGNAL = 'counter'
 CHECKSUM_SIGNAL = 'checksum'
+#: Signal whose raw value must be 0 (unused bits of a frame).
+RESERVED_SIGNAL = 'reserved'
 #: Counter modulus (4-bit rolling counter).
 COUNTER_MODULO = 16
 #: Raw ``command_age`` meaning "no command / older than the field can hold" [0.01 s].
@@ -73,6 +75,7 @@ REJECT_REASONS: tuple[str, ...] = (
     'counter_repeat',  # same counter as the previous frame of that id: frozen sender
     'counter_backwards',  # counter 8..15 steps behind the previous one (modulo 16): a replay or a second sender
     'stale_frame',  # timestamp older than the receiver's limit (checked by the caller: ValveBridge.on_frame)
+    'too_early',  # RC frame less than half its cycle after the previous one of that id: a second sender
 )
 
 
@@ -421,6 +424,8 @@ class ValveCodec:
             v = fields[name]
             if not lo <= v <= hi:
                 raise FrameError('out_of_range', f'{lay.name}.{name}: raw {v} outside {lo}..{hi}')
+        if fields.get(RESERVED_SIGNAL, 0) != 0:  # a DBC range [0|0] means "none", so checked here
+            raise FrameError('out_of_range', f'{lay.name}.{RESERVED_SIGNAL}: raw {fields[RESERVED_SIGNAL]} must be 0')
         counter = int(fields[COUNTER_SIGNAL])
         last = self._last_counter.get(lay.frame_id)
         if self.check_counter and last is not None:

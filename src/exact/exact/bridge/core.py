@@ -141,6 +141,10 @@ class ValveBridge:
         self.receive_errors = 0
         self.last_error = ''  # text of the last error on the bus path
         self.rc = RcMonitor(self.safety.config.rc_timeout_s)
+        #: RC frames of one id closer than this are refused (``too_early``): the RC sends every 20 ms, so a
+        #: second sender (a replay beside the live RC) shows up as frames at twice the rate [s].
+        self.rc_min_interval_s = 0.01
+        self._rc_last_ts: dict[int, float] = {}
         self.sources = CommandSources()
         self.last_sent: tuple[int, int, int, int] = NEUTRAL4
         self._tx_counter = 0
@@ -275,7 +279,16 @@ class ValveBridge:
                 self.codec.last_reason = 'stale_frame'
                 self.codec.last_error = f'stale_frame: {kind} frame stamped {wall_now - float(msg.timestamp):.3f} s ago'
                 return None
+            if kind in _RC_KINDS:
+                ts, last = float(msg.timestamp), self._rc_last_ts.get(msg.arbitration_id)
+                if last is not None and 0.0 <= ts - last < self.rc_min_interval_s:
+                    self.codec.rejected['too_early'] += 1
+                    self.codec.last_reason = 'too_early'
+                    self.codec.last_error = f'too_early: {kind} frame {1e3 * (ts - last):.1f} ms after the previous one'
+                    return None
             frame = self.codec.decode(msg)
+            if frame is not None and kind in _RC_KINDS:
+                self._rc_last_ts[msg.arbitration_id] = float(msg.timestamp)
             if isinstance(frame, ValveFrame):
                 if frame.kind == 'rc':
                     self.rc_frames_decoded += 1
