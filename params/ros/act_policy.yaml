@@ -13,6 +13,7 @@ act_policy:
     joints_topic: /excavator/joint_states
     camera_topic: /camera/front/preprocessed
     camera_compressed: false
+    resize_images: false              # images of another size than the checkpoint's: refused (hold) | true: resized
     dig_topic: /elevation/dig
     dump_topic: /elevation/dump
     valve_topic: /excavator/valve_cmd

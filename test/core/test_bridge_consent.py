@@ -43,8 +43,10 @@ def consent_sm(**kw) -> SafetyStateMachine:
 # ---------------------------------------------------------------------------------------------- consent
 def test_arm_needs_a_fresh_held_enable_and_each_arming_its_own_press():
     sm = consent_sm()
-    r = sm.arm(0.0)
+    r = sm.arm(-0.02)
     assert not r and 'remote control lost' in r.reason and sm.counters.arms_refused == 1
+    sm.observe_operator(HELD, -0.01)  # held since before the start: not a press
+    assert sm.state == STATE_DISARMED and 'press it again' in sm.consent()
     sm.observe_operator(RELEASED, 0.01)
     assert not sm.arm(0.02) and 'not held' in sm.arm(0.02).reason
     assert sm.observe_operator(HELD, 0.03) == 'armed' and sm.state == STATE_ARMED  # the press arms
@@ -54,7 +56,10 @@ def test_arm_needs_a_fresh_held_enable_and_each_arming_its_own_press():
     assert sm.state == STATE_ARMED
     sm.observe_operator(None, 0.06)  # RC lost = released
     assert sm.state == STATE_DISARMED and sm.counters.consent_losses == 2
-    sm.observe_operator(HELD, 0.07)  # RC back with the enable held: a rising edge from 'lost'
+    sm.observe_operator(HELD, 0.07)  # RC back with the enable held: no press seen, no arming
+    assert sm.state == STATE_DISARMED
+    sm.observe_operator(RELEASED, 0.071)
+    sm.observe_operator(HELD, 0.072)
     assert sm.state == STATE_ARMED
     sm.disarm(0.08)  # disarmed while held: the press is consumed
     r = sm.arm(0.09)
@@ -228,6 +233,8 @@ def _rc_bridge(**kw) -> tuple[ValveBridge, ValveCodec, SimulatedRC]:
 
 def test_rc_counter_must_advance_and_old_frames_are_refused():
     bridge, tx, rc = _rc_bridge()
+    for f in rc.frames(999.98):  # released first: then the press arms
+        bridge.on_frame(f, -0.02, 999.98)
     rc.enable = True
     recorded = []
     wall = 1000.0

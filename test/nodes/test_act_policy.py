@@ -31,7 +31,8 @@ def test_inputs_to_valve_commands_and_stale_neutral(checkpoint):
     with RosContext() as ros:
         node = ActPolicy(context=ros.context, parameter_overrides=[
             Parameter('checkpoint', value=str(checkpoint)), Parameter('rate_hz', value=20.0),
-            Parameter('max_age_images', value=0.3), Parameter('max_age_joints', value=0.3)])
+            Parameter('max_age_images', value=0.3), Parameter('max_age_joints', value=0.3),
+            Parameter('resize_images', value=True)])
         ros.executor.add_node(node)
         ros.nodes.append(node)
         peer = ros.node('peer')
@@ -44,7 +45,7 @@ def test_inputs_to_valve_commands_and_stale_neutral(checkpoint):
         ros.spin_until(lambda: js_pub.get_subscription_count() and cam_pub.get_subscription_count(), 20,
                        'act_policy to subscribe')
         rng = np.random.default_rng(1)
-        img = rng.integers(0, 255, (48, 64, 3), dtype=np.uint8)  # another size: resized to the checkpoint's
+        img = rng.integers(0, 255, (48, 64, 3), dtype=np.uint8)  # another size: resized (resize_images)
 
         def feed():
             now = peer.get_clock().now().nanoseconds * 1e-9
@@ -92,7 +93,7 @@ def test_several_checkpoints_run_averaged_with_the_execution_asked(checkpoint, t
         assert isinstance(node.runner, PolicyAverage) and len(node.runner.members) == 2
         assert node.runner.ensembler.m == pytest.approx(-0.2) and node.runner.ensembler.mode == 'ensemble'
         node.runner.reset()
-        action, _ = node.runner.step(np.array([0.1, 0.2, 1.3, 0.5]), {'camera': np.zeros((48, 64, 3), np.uint8)})
+        action, _ = node.runner.step(np.array([0.1, 0.2, 1.3, 0.5]), {'camera': np.zeros((32, 48, 3), np.uint8)})
         assert action.shape == (4,) and np.all(np.isfinite(action))
         with pytest.raises(ValueError, match='parameter execution: .*unknown kind'):
             ActPolicy(context=ros.context, parameter_overrides=[

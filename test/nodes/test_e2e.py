@@ -3,6 +3,7 @@ a sensor dropout -> neutral frames within 200 ms of the last sensor message."""
 
 from __future__ import annotations
 
+import time
 import uuid
 
 import can
@@ -12,6 +13,7 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import Image, JointState
 
 from exact.bridge.codec import ValveCodec
+from exact.bridge.rc import SimulatedRC
 from exact.constants import NEUTRAL
 from exact.policy.act import build_act
 from exact.policy.checkpoint import save_checkpoint
@@ -68,12 +70,15 @@ def test_joints_and_images_to_can_frames_and_dropout_to_neutral(tmp_path):
                 cam_pub.publish(msg)
                 last['t'] = now
 
-            def drain():
+            def drain():  # RC frames are the peer's own: it does not receive them
                 while (f := peer_bus.recv(timeout=0.0)) is not None:
                     d = codec.decode(f)
                     if d is not None and getattr(d, 'kind', None) == 'valve':
                         frames.append((peer.get_clock().now().nanoseconds * 1e-9, list(d.values)))
 
+            rc = SimulatedRC(codec)  # the operator: enable released, then pressed (consent: the bridge arms)
+            peer.create_timer(rc.period_s, lambda: (rc.send(peer_bus, time.time()),
+                                                    setattr(rc, 'enable', rc.frames_sent >= 10)))
             feeder = peer.create_timer(0.1, feed)
             peer.create_timer(0.005, drain)
             # steady operation: the last 20 frames (200 ms) all carry the policy's commands

@@ -37,7 +37,8 @@ def test_bag_through_policy_and_sim_matches_offline_protocol(tmp_path):
         policy = ActPolicy(context=ros.context, parameter_overrides=[
             Parameter('checkpoint', value=str(ckpt)), Parameter('trigger', value='joints'),
             Parameter('camera_topic', value=schema.CAMERA_FRONT), Parameter('camera_compressed', value=True),
-            Parameter('max_age_joints', value=10.0), Parameter('max_age_images', value=10.0)])
+            Parameter('max_age_joints', value=10.0), Parameter('max_age_images', value=10.0),
+            Parameter('resize_images', value=True)])  # the bag's camera images: resized to the checkpoint's
         for n in (policy, sim):
             ros.executor.add_node(n)
             ros.nodes.append(n)

@@ -391,7 +391,9 @@ class SafetyStateMachine:
         self._stamp_last_now = -math.inf  # latest ``stamp_now`` seen (the stamp clock may stop, never matters)
         self._operator: OperatorInput | None = None  # latest fresh RC input (observe_operator)
         self._takeover = False  # the operator took over: OPERATOR until re-armed
-        self._rearm_block = False  # enable must be released before the next arm (after a takeover)
+        #: The enable must be seen released before the next arming (each arming needs its own press; also at
+        #: start and after a reconfigure: an enable held since before is no press).
+        self._rearm_block = True
         self._enable_prev = False
         self._source: Any = None  # command source locked after arming
         #: Arm on the rising edge of the RC enable (the node sets it while active).
@@ -727,10 +729,11 @@ class SafetyStateMachine:
                 event = 'takeover'
             elif not enable:
                 self._unarm()
+                self._rearm_block = True  # also after an RC loss: only a frame saying 'released' clears it
                 self.counters.consent_losses += 1
                 self._detail = 'disarmed: ' + ('remote control lost' if op is None else 'autonomy enable released')
                 event = 'consent_lost'
-        if not enable:
+        if op is not None and not op.enable:
             self._rearm_block = False
         if op is None:
             self._takeover = False

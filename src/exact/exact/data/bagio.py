@@ -6,6 +6,13 @@ with :meth:`BagWriter.write_raw` and rclpy can deserialise what is written here.
 
 Arrays in ExACT are ordered by :data:`exact.constants.JOINT_NAMES`; images are RGB uint8 (H, W, 3).
 Every failure to read names the bag file and, where it applies, the topic.
+
+What a bag holds is taken from its storage files, never from the counts (or topic list) of ``metadata.yaml``.
+Every reader of series (:func:`read_bag`, hence :func:`load_episode`, the training data and the workbench) puts
+each topic through the one timeline check, :func:`clean_timeline`: a header stamp going backwards is a
+:class:`BagError` naming the bag, the topic and the messages; a message repeating the stamp of the one before
+it is dropped (the first kept) and counted (:class:`TimelineReport`, ``Series.timeline``,
+``Episode.duplicates``).
 """
 
 from __future__ import annotations
@@ -288,13 +295,18 @@ def deserialize(raw: bytes | memoryview, msgtype: str) -> Any:
 
 @dataclasses.dataclass
 class BagMessage:
-    """One message of a bag: topic, type, log time [ns], header stamp [s] (log time if no header), message."""
+    """One message of a bag: topic, type, log time [ns], header stamp [s] (log time if no header), message.
+
+    ``raw`` is the serialised (CDR) message as stored: equal bytes, identical messages (header included).
+    rosbags decodes byte arrays (image data) as views into it, so keeping it costs little memory.
+    """
 
     topic: str
     msgtype: str
     log_time_ns: int
     stamp: float
     msg: Any
+    raw: bytes | memoryview = b''
 
 
 def bag_paths(paths: str | Path | Iterable[str | Path]) -> list[Path]:
@@ -331,26 +343,71 @@ def _open(path: Path) -> Reader:
     return reader
 
 
+def _file_connections(reader: Reader) -> list[Any]:
+    """The connections as the bag's storage files record them (not ``metadata.yaml``'s topic list and counts).
+
+    rosbags takes a bag's topics and counts from ``metadata.yaml`` and yields only the messages of topics listed
+    there; a metadata file that was edited or written by another tool can claim 0 messages of a topic the files
+    hold (or leave the topic out). The storage files' own channels (counts from the MCAP summary, or a scan of a
+    file without one) are what is really there; passing them to ``Reader.messages`` reads every message.
+    """
+    storages = getattr(reader.storage, 'storages', None)
+    if not storages:  # not a bag directory of the layout rosbags 0.11 uses: fall back to what the reader says
+        return list(reader.connections)
+    out: list[Any] = []
+    for storage in storages:
+        for c in storage.connections:
+            same = next((i for i, o in enumerate(out) if (o.topic, o.msgtype, o.ext, o.digest) ==
+                         (c.topic, c.msgtype, c.ext, c.digest)), None)
+            if same is None:
+                out.append(c)
+            else:  # the same channel in the next file of a split bag
+                out[same] = out[same]._replace(msgcount=out[same].msgcount + c.msgcount)
+    return out
+
+
 def bag_topics(path: str | Path) -> dict[str, tuple[str, int]]:
-    """topic -> (message type, message count) as recorded in the bag's metadata."""
-    reader = _open(Path(path))
+    """topic -> (message type, message count) as the bag's storage files record them.
+
+    The counts come from the files (their index), not from ``metadata.yaml``; they are for overviews and
+    progress bars: loaders decide from the messages they read.
+    """
+    path = Path(path)
+    reader = _open(path)
     try:
-        return {c.topic: (c.msgtype, c.msgcount) for c in reader.connections}
+        out: dict[str, tuple[str, int]] = {}
+        for c in _file_connections(reader):
+            msgtype, count = out.get(c.topic, (c.msgtype, 0))
+            out[c.topic] = (msgtype, count + c.msgcount)
+        return out
+    except Exception as exc:
+        raise BagError(path, f'cannot read the topics (corrupt or truncated?): {type(exc).__name__}: {exc}') from exc
     finally:
         reader.close()
 
 
 def iter_messages(path: str | Path, topics: Iterable[str] | None = None,
                   require: Iterable[str] = ()) -> Iterator[BagMessage]:
-    """Iterate the messages of one bag in log-time order, deserialised; ``require`` topics must be present."""
+    """Iterate the messages of one bag in log-time order, deserialised; ``require`` topics must be present.
+
+    Every message the storage files hold is read, whatever ``metadata.yaml`` claims (see ``bag_topics``).
+    """
     path = Path(path)
     reader = _open(path)
     try:
-        present = {c.topic for c in reader.connections}
+        try:
+            file_conns = _file_connections(reader)
+        except Exception as exc:
+            raise BagError(path, f'cannot read the topics (corrupt or truncated?): {type(exc).__name__}: '
+                                 f'{exc}') from exc
+        present = {c.topic for c in file_conns}
         for t in require:
             if t not in present:
                 raise BagError(path, f'topic missing (bag has: {sorted(present)})', t)
-        conns = [c for c in reader.connections if topics is None or c.topic in set(topics)]
+        wanted = None if topics is None else set(topics)
+        conns = [c for c in file_conns if wanted is None or c.topic in wanted]
+        if not conns:
+            return
         current = None
         try:
             for conn, log_time, raw in reader.messages(connections=conns):
@@ -360,7 +417,7 @@ def iter_messages(path: str | Path, topics: Iterable[str] | None = None,
                 except Exception as exc:
                     raise BagError(path, f'corrupt message at log time {log_time} ns: {exc}', conn.topic) from exc
                 stamp = stamp_seconds(msg) if hasattr(msg, 'header') else log_time * 1e-9
-                yield BagMessage(conn.topic, conn.msgtype, log_time, stamp, msg)
+                yield BagMessage(conn.topic, conn.msgtype, log_time, stamp, msg, raw)
         except BagError:
             raise
         except Exception as exc:
@@ -374,6 +431,7 @@ class Series:
     """Messages of one topic: header stamps [s], log times [ns] and decoded values.
 
     ``values`` is an (N, ...) array for joints/valves, else a list (images: lazily decoded frames).
+    ``timeline``: what :func:`clean_timeline` found (None: read without the check, ``read_bag(clean=False)``).
     """
 
     topic: str
@@ -382,6 +440,7 @@ class Series:
     log_times_ns: np.ndarray
     values: Any
     velocities: np.ndarray | None = None
+    timeline: TimelineReport | None = None
 
     def __len__(self) -> int:
         return len(self.stamps)
@@ -441,8 +500,13 @@ def _decode_series(path: Path, topic: str, msgtype: str, msgs: list[BagMessage])
 
 
 def read_bag(path: str | Path, topics: Iterable[str] | None = None,
-             require: Iterable[str] = ()) -> dict[str, Series]:
-    """Read one bag into per-topic :class:`Series` (all topics unless ``topics`` is given)."""
+             require: Iterable[str] = (), clean: bool = True) -> dict[str, Series]:
+    """Read one bag into per-topic :class:`Series` (all topics unless ``topics`` is given).
+
+    ``clean`` (the default) puts every topic through :func:`clean_timeline`: stamps going backwards raise
+    :class:`BagError`, repeated stamps are dropped and counted in ``Series.timeline``. ``clean=False`` returns
+    the messages exactly as stored (tools that inspect or copy a bag).
+    """
     path = Path(path)
     require = list(require)
     wanted = None if topics is None else set(topics) | set(require)
@@ -454,7 +518,100 @@ def read_bag(path: str | Path, topics: Iterable[str] | None = None,
     for t in require:
         if not by_topic.get(t):
             raise BagError(path, 'topic has no messages', t)
-    return {t: _decode_series(path, t, types[t], msgs) for t, msgs in by_topic.items()}
+    out = {}
+    for t, msgs in by_topic.items():
+        report = None
+        if clean:
+            stamps = np.array([m.stamp for m in msgs], dtype=np.float64)
+            keep, report = clean_timeline(path, t, stamps, [m.raw for m in msgs])
+            if report.duplicates:
+                msgs = [msgs[i] for i in keep]
+        series = _decode_series(path, t, types[t], msgs)
+        series.timeline = report
+        out[t] = series
+    return out
+
+
+# ----------------------------------------------------------------------------------------------------------
+# the timeline check (one rule for every reader of series)
+
+
+@dataclasses.dataclass(frozen=True)
+class TimelineReport:
+    """What :func:`clean_timeline` did to one topic of one bag.
+
+    Attributes:
+        topic: The topic.
+        messages: Messages read.
+        duplicates: Messages dropped for repeating the header stamp of the message before (the first is kept).
+        differing: Of those, how many differ in content from the message kept (same stamp, other values).
+    """
+
+    topic: str
+    messages: int
+    duplicates: int = 0
+    differing: int = 0
+
+    @property
+    def kept(self) -> int:
+        """Messages left."""
+        return self.messages - self.duplicates
+
+    def warning(self, bag: str) -> str | None:
+        """One line for logs (``bag``: how to name the bag, e.g. its directory name), or None if nothing dropped."""
+        if not self.duplicates:
+            return None
+        extra = f', {self.differing} of them with different values' if self.differing else ''
+        return (f'{bag} [{self.topic}]: dropped {self.duplicates} of {self.messages} messages '
+                f'({100 * self.duplicates / self.messages:.1f}%) with a duplicated header stamp{extra} '
+                f'(kept the first)')
+
+
+def clean_timeline(path: str | Path, topic: str, stamps: np.ndarray,
+                   content: np.ndarray | Sequence[Any] | None = None) -> tuple[np.ndarray, TimelineReport]:
+    """The one timeline check of a topic's messages, in the order they were read (log time).
+
+    Args:
+        path: The bag (named in errors).
+        topic: The topic (named in errors and in the report).
+        stamps: (N,) header stamps [s].
+        content: Per message what "the same message" means for the report: an (N, ...) array compared row by
+            row, or a sequence of comparable items (``BagMessage.raw``); None counts no differences.
+
+    Returns:
+        (indices of the messages to keep (ascending), report).
+
+    Raises:
+        BagError: A stamp is not finite, or a stamp is earlier than the one before it (the text names the bag, the
+            topic, how many go backwards and the first such message with both stamps): such a recording cannot be
+            put on one time line and is never reordered or used silently.
+
+    A message with the same stamp as the message before it is a duplicate: dropped, the first kept, and counted
+    (``report.duplicates``; ``report.differing`` of them had other content than the message kept).
+    """
+    path = Path(path)
+    stamps = np.asarray(stamps, dtype=np.float64).reshape(-1)
+    n = len(stamps)
+    if not np.all(np.isfinite(stamps)):
+        raise BagError(path, f'{int((~np.isfinite(stamps)).sum())} non-finite header stamps', topic)
+    d = np.diff(stamps)
+    back = np.flatnonzero(d < 0)
+    if len(back):
+        i = int(back[0]) + 1
+        raise BagError(path, f'header stamps are not monotonic: {len(back)} go backwards (first: message '
+                             f'{i} at t={stamps[i]:.6f} s after t={stamps[i - 1]:.6f} s); the recording '
+                             f'cannot be put on one time line (fix its clock or split the bag)', topic)
+    dup = np.flatnonzero(d == 0) + 1
+    differing = 0
+    if len(dup) and content is not None:
+        if isinstance(content, np.ndarray):
+            a = content.reshape(n, -1)
+            differing = int(np.sum(np.any(a[dup] != a[dup - 1], axis=1)))
+        else:
+            differing = sum(1 for i in dup if content[i] != content[i - 1])
+    keep = np.ones(n, bool)
+    keep[dup] = False
+    return np.flatnonzero(keep), TimelineReport(topic, n, int(len(dup)), int(differing))
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -491,6 +648,7 @@ class Episode:
         rc_valve: (N, 4) remote-control commands [counts] or None.
         images: stream name ('camera', 'dig', 'dump') -> frames aligned to ``t`` (lazy, RGB uint8).
         unmatched: topic -> number of reference steps without a sample within tolerance.
+        timeline: topic -> what the timeline check found, for every topic read (see :func:`clean_timeline`).
     """
 
     path: Path
@@ -502,9 +660,25 @@ class Episode:
     rc_valve: np.ndarray | None = None
     images: dict[str, Sequence[np.ndarray]] = dataclasses.field(default_factory=dict)
     unmatched: dict[str, int] = dataclasses.field(default_factory=dict)
+    timeline: dict[str, TimelineReport] = dataclasses.field(default_factory=dict)
 
     def __len__(self) -> int:
         return len(self.t)
+
+    @property
+    def duplicates(self) -> dict[str, int]:
+        """topic -> messages dropped for a duplicated header stamp (only topics where any were)."""
+        return {t: r.duplicates for t, r in self.timeline.items() if r.duplicates}
+
+    @property
+    def messages(self) -> dict[str, int]:
+        """topic -> messages read and kept (after the timeline check), for every topic read."""
+        return {t: r.kept for t, r in self.timeline.items()}
+
+    @property
+    def warnings(self) -> list[str]:
+        """One line per topic that had duplicates dropped (``TimelineReport.warning``, naming the bag)."""
+        return [w for r in self.timeline.values() if (w := r.warning(self.path.name))]
 
 
 class _AlignedFrames(Sequence):
@@ -526,7 +700,11 @@ class _AlignedFrames(Sequence):
 
 def load_episode(path: str | Path, topics: Iterable[str] | None = None, tolerance: float = 0.05,
                  require: Iterable[str] = (schema.JOINT_STATES,)) -> Episode:
-    """Read a bag and align every topic to the joint-state timeline (nearest stamp within ``tolerance`` [s])."""
+    """Read a bag and align every topic to the joint-state timeline (nearest stamp within ``tolerance`` [s]).
+
+    Every topic read goes through :func:`clean_timeline` first: stamps going backwards are a :class:`BagError`,
+    duplicated stamps are dropped and counted (``Episode.duplicates``, ``Episode.warnings``).
+    """
     path = Path(path)
     require = list(require)
     if schema.JOINT_STATES not in require:
@@ -534,7 +712,8 @@ def load_episode(path: str | Path, topics: Iterable[str] | None = None, toleranc
     series = read_bag(path, topics, require=require)
     js = series[schema.JOINT_STATES]
     t = js.stamps
-    ep = Episode(path=path, t=t, joints=js.values, joint_velocities=js.velocities)
+    ep = Episode(path=path, t=t, joints=js.values, joint_velocities=js.velocities,
+                 timeline={name: s.timeline for name, s in series.items() if s.timeline is not None})
 
     def aligned(topic: str) -> np.ndarray | None:
         s = series.get(topic)

@@ -10,9 +10,14 @@ of an episode is
     action_is_pad  steps past the episode end     (K,)          bool, True = padded
 
 Actions come from ``/excavator/valve_cmd`` [counts] (``action_mode`` 'valve': reach, dig_dump; a bag recorded
-over the remote control without it: the operator's ``/rc/valve_cmd``) or from ``/excavator/joint_target`` [rad]
-('joint': dig_dump_return); every topic is aligned to the joint-state
-timeline by ``exact.data.bagio.load_episode`` (nearest header stamp within ``tolerance``). Images are decoded
+over the remote control whose ``/excavator/valve_cmd`` has no messages at all: the operator's ``/rc/valve_cmd``)
+or from ``/excavator/joint_target`` [rad] ('joint': dig_dump_return). The choice is made from the messages read,
+never from the counts of ``metadata.yaml`` (``choose_action_topic``), and each episode says which topic it used
+(``EpisodeArrays.action_topic``; the trainer logs it and writes it to ``metrics.json``). Every topic goes through
+bagio's timeline check (``exact.data.bagio.clean_timeline``, the same as the workbench's: stamps going backwards
+are an error naming the bag and the topic, duplicated stamps are dropped and counted in
+``EpisodeArrays.duplicates``) and is aligned to the joint-state timeline by ``exact.data.bagio.load_episode``
+(nearest header stamp within ``tolerance``). Images are decoded
 and resized ONCE at load and kept as uint8 (memory: steps x streams x H x W x 3 bytes, e.g. 12 episodes x 400
 steps x 3 streams at 96x128 = 0.5 GiB); the trainer converts a batch to floats with
 ``exact.policy.normalize.images_to_tensor``.
@@ -54,6 +59,10 @@ TASK_STREAMS: dict[str, tuple[str, ...]] = {
 TASK_ACTION_MODE: dict[str, str] = {'reach': 'valve', 'dig_dump': 'valve', 'dig_dump_return': 'joint'}
 #: Topic the actions of each action mode are read from.
 ACTION_TOPICS: dict[str, str] = {'valve': schema.VALVE_CMD, 'joint': schema.JOINT_TARGET}
+#: Topics the actions of each action mode may come from, in order of preference (``choose_action_topic``): the
+#: first that has messages in the bag. A remote-control recording has the operator's commands on /rc/valve_cmd.
+ACTION_TOPIC_CHOICES: dict[str, tuple[str, ...]] = {'valve': (schema.VALVE_CMD, schema.RC_VALVE_CMD),
+                                                    'joint': (schema.JOINT_TARGET,)}
 #: Default alignment tolerance between a joint state and the action / frame of the same step [s] (half a period).
 DEFAULT_TOLERANCE_S: float = 0.05
 
@@ -78,6 +87,10 @@ class EpisodeArrays:
         actions: (T, action_dim) actions [counts] (valve mode) or [rad] (joint mode).
         images: (T, N, H, W, 3) uint8 frames of the configured streams, in the config's order.
         streams: Stream names of ``images``' second axis.
+        action_topic: The topic the actions were read from (``choose_action_topic``).
+        duplicates: topic -> messages dropped for a duplicated header stamp (bagio's timeline check; only topics
+            where any were).
+        warnings: One line per such topic, naming the bag (for the training log).
     """
 
     path: Path
@@ -85,6 +98,9 @@ class EpisodeArrays:
     actions: np.ndarray
     images: np.ndarray
     streams: tuple[str, ...]
+    action_topic: str = ''
+    duplicates: dict[str, int] = dataclasses.field(default_factory=dict)
+    warnings: list[str] = dataclasses.field(default_factory=list)
 
     @property
     def name(self) -> str:
@@ -179,12 +195,34 @@ def split_episodes(paths: str | Path | Iterable[str | Path], val_episode: str | 
 
 
 def required_topics(config: PolicyConfig) -> dict[str, str]:
-    """Topic -> what it is needed for, for ``config``'s action mode and image streams."""
+    """Topic -> what it is needed for, for ``config``'s action mode and image streams.
+
+    The action topic given is the preferred one; ``choose_action_topic`` decides per bag (valve mode: a bag
+    without /excavator/valve_cmd messages uses /rc/valve_cmd).
+    """
     needed = {schema.JOINT_STATES: 'the joint-state observation',
               ACTION_TOPICS[config.action_mode]: f'the actions (action_mode {config.action_mode})'}
     for stream in config.image_streams:
         needed[schema.IMAGE_TOPICS[stream]] = f'image stream {stream!r}'
     return needed
+
+
+def choose_action_topic(action_mode: str, messages: dict[str, int]) -> str | None:
+    """The topic the actions come from, decided from the messages actually read (never from metadata counts).
+
+    Args:
+        action_mode: 'valve' or 'joint'.
+        messages: topic -> number of messages read from the bag (e.g. ``bagio.Episode.messages``).
+
+    Returns:
+        The first of ``ACTION_TOPIC_CHOICES[action_mode]`` with at least one message: valve mode takes
+        /excavator/valve_cmd whenever it has messages and the remote control's /rc/valve_cmd only when the bag
+        has no /excavator/valve_cmd messages at all; joint mode takes /excavator/joint_target. None: none has any.
+    """
+    for topic in ACTION_TOPIC_CHOICES[action_mode]:
+        if messages.get(topic, 0) > 0:
+            return topic
+    return None
 
 
 def load_episode_arrays(path: str | Path, config: PolicyConfig, tolerance: float = DEFAULT_TOLERANCE_S,
@@ -208,27 +246,28 @@ def load_episode_arrays(path: str | Path, config: PolicyConfig, tolerance: float
     min_steps = config.chunk_size if min_steps is None else int(min_steps)
     for_what = f' (task {task})' if task else ''
     needed = required_topics(config)
+    preferred = ACTION_TOPICS[config.action_mode]
+    choices = ACTION_TOPIC_CHOICES[config.action_mode]
     try:
-        present = bagio.bag_topics(path)
+        present = bagio.bag_topics(path)  # the topics the storage files hold (whether any messages: read below)
     except bagio.BagError as exc:
         raise DatasetError(path, exc.reason, exc.topic) from exc
-    action_topic = ACTION_TOPICS[config.action_mode]
-    if (config.action_mode == 'valve' and present.get(schema.VALVE_CMD, ('', 0))[1] == 0
-            and present.get(schema.RC_VALVE_CMD, ('', 0))[1] > 0):
-        # a demonstration recorded over the remote control: the operator's commands are the actions
-        what = needed.pop(action_topic)
-        action_topic = schema.RC_VALVE_CMD
-        needed[action_topic] = what + ' (remote-control recording: /excavator/valve_cmd absent)'
     for topic, what in needed.items():
-        if topic not in present:
+        if topic not in present and not (topic == preferred and any(c in present for c in choices)):
             raise DatasetError(path, f'topic missing: needed for {what}{for_what}; the bag has '
                                      f'{sorted(present)}', topic)
-        if present[topic][1] == 0:
-            raise DatasetError(path, f'topic has no messages: needed for {what}{for_what}', topic)
+    others = [t for t in needed if t != preferred]
     try:
-        ep = bagio.load_episode(path, topics=list(needed), tolerance=tolerance, require=list(needed))
+        ep = bagio.load_episode(path, topics=others + list(choices), tolerance=tolerance, require=others)
     except bagio.BagError as exc:
-        raise DatasetError(path, exc.reason, exc.topic) from exc
+        reason = exc.reason
+        if exc.topic in needed and reason == 'topic has no messages':
+            reason += f': needed for {needed[exc.topic]}{for_what}'
+        raise DatasetError(path, reason, exc.topic) from exc
+    action_topic = choose_action_topic(config.action_mode, ep.messages)
+    if action_topic is None:
+        alt = f' (nor has {", ".join(choices[1:])})' if len(choices) > 1 else ''
+        raise DatasetError(path, f'topic has no messages{alt}: needed for {needed[preferred]}{for_what}', preferred)
     steps = len(ep)
     if steps < min_steps:
         raise DatasetError(path, f'episode has {steps} steps, fewer than the {min_steps} needed (chunk_size '
@@ -238,10 +277,8 @@ def load_episode_arrays(path: str | Path, config: PolicyConfig, tolerance: float
         raise DatasetError(path, f'joint states have {joints.shape[1]} values, the policy expects state_dim '
                                  f'{config.state_dim}', schema.JOINT_STATES)
     _check_finite(path, schema.JOINT_STATES, joints, 'steps have non-finite joint positions', tolerance=None)
-    if config.action_mode == 'joint':
-        actions = ep.joint_target
-    else:
-        actions = ep.valve if action_topic == schema.VALVE_CMD else ep.rc_valve
+    actions = {schema.VALVE_CMD: ep.valve, schema.RC_VALVE_CMD: ep.rc_valve,
+               schema.JOINT_TARGET: ep.joint_target}[action_topic]
     actions = np.asarray(actions, dtype=np.float64)
     if actions.shape[1] != config.action_dim:
         raise DatasetError(path, f'actions have {actions.shape[1]} values, the policy expects action_dim '
@@ -265,7 +302,8 @@ def load_episode_arrays(path: str | Path, config: PolicyConfig, tolerance: float
             raise DatasetError(path, _missing_message(len(missing), steps, np.array(missing),
                                                       f'steps have no {stream!r} frame', tolerance),
                                schema.IMAGE_TOPICS[stream])
-    return EpisodeArrays(path=path, joints=joints, actions=actions, images=images, streams=config.image_streams)
+    return EpisodeArrays(path=path, joints=joints, actions=actions, images=images, streams=config.image_streams,
+                         action_topic=action_topic, duplicates=ep.duplicates, warnings=ep.warnings)
 
 
 def load_all(paths: str | Path | Iterable[str | Path], config: PolicyConfig, tolerance: float = DEFAULT_TOLERANCE_S,
@@ -274,18 +312,48 @@ def load_all(paths: str | Path | Iterable[str | Path], config: PolicyConfig, tol
     from tqdm import tqdm
 
     bags = bagio.bag_paths(paths)
-    total = 0
+    counted = []  # joint-state messages the files hold (the timeline check may drop duplicates among them)
     for p in bags:
         try:
-            total += bagio.bag_topics(p).get(schema.JOINT_STATES, ('', 0))[1]
+            counted.append(bagio.bag_topics(p).get(schema.JOINT_STATES, ('', 0))[1])
         except bagio.BagError as exc:
             raise DatasetError(p, exc.reason, exc.topic) from exc
     out = []
-    with tqdm(total=total, unit='step', desc='loading episodes', disable=not progress, dynamic_ncols=True) as bar:
-        for p in bags:
+    with tqdm(total=sum(counted), unit='step', desc='loading episodes', disable=not progress,
+              dynamic_ncols=True) as bar:
+        for p, n in zip(bags, counted):
             bar.set_postfix_str(p.name)
+            start = bar.n
             out.append(load_episode_arrays(p, config, tolerance, min_steps, task, on_frame=lambda: bar.update(1)))
+            if n > bar.n - start:  # duplicates were dropped: the bar still ends at its total
+                bar.update(n - (bar.n - start))
     return out
+
+
+def data_summary(episodes: Sequence[EpisodeArrays]) -> dict[str, Any]:
+    """What the episodes' actions came from and what the timeline check dropped, for logs and metrics.
+
+    Returns:
+        ``action_topics`` (topic -> number of episodes), ``episode_action_topics`` (episode -> topic) and
+        ``duplicates_dropped`` (episode -> topic -> messages dropped; only episodes where any were).
+    """
+    topics: dict[str, int] = {}
+    for e in episodes:
+        topics[e.action_topic] = topics.get(e.action_topic, 0) + 1
+    return {'action_topics': topics, 'episode_action_topics': {e.name: e.action_topic for e in episodes},
+            'duplicates_dropped': {e.name: dict(e.duplicates) for e in episodes if e.duplicates}}
+
+
+def data_log_lines(episodes: Sequence[EpisodeArrays]) -> list[str]:
+    """Log lines: which topic the actions of which episodes came from; every bag that had duplicates dropped."""
+    by_topic: dict[str, list[str]] = {}
+    for e in episodes:
+        by_topic.setdefault(e.action_topic, []).append(e.name)
+    lines = [f'actions of {len(names)} episode{"s" if len(names) != 1 else ""} from {topic}: {", ".join(names)}'
+             for topic, names in by_topic.items()]
+    for e in episodes:
+        lines += [f'warning: {w}' for w in e.warnings]
+    return lines
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -484,6 +552,7 @@ def _show(value: Any) -> str:
     return repr(list(value)) if isinstance(value, tuple) else repr(value)
 
 
-__all__ = ['ACTION_TOPICS', 'DEFAULT_TOLERANCE_S', 'TASKS', 'TASK_ACTION_MODE', 'TASK_STREAMS', 'DatasetError',
-           'EpisodeArrays', 'EpisodeDataset', 'check_task', 'load_all', 'load_episode_arrays', 'required_topics',
+__all__ = ['ACTION_TOPICS', 'ACTION_TOPIC_CHOICES', 'DEFAULT_TOLERANCE_S', 'TASKS', 'TASK_ACTION_MODE',
+           'TASK_STREAMS', 'DatasetError', 'EpisodeArrays', 'EpisodeDataset', 'check_task', 'choose_action_topic',
+           'data_log_lines', 'data_summary', 'load_all', 'load_episode_arrays', 'required_topics',
            'resolve_task_config', 'split_episodes']

@@ -11,6 +11,8 @@ the image streams and the action mode (``exact.policy.dataset.resolve_task_confi
 
 RUN/ receives ``checkpoint.pt`` (latest: weights, optimizer state, step, loss history; resumable), ``best.pt``
 (lowest validation L1), ``loss_curve.png``, ``metrics.json`` and ``config.yaml`` (the configuration used).
+The log and ``metrics.json`` say which topic each episode's actions came from (``action_topics``,
+``episode_action_topics``) and which bags had duplicated messages dropped (``duplicates_dropped``).
 
 Reproducibility: python, numpy and torch are seeded from ``seed``; the initial weights come from
 ``torch.manual_seed(seed)``; batch order from ``DistributedSampler(seed=seed)`` epoch by epoch; and the torch
@@ -280,6 +282,10 @@ def train(config: PolicyConfig | str | Path | None, task: str, data: str | Path 
                                       f'{ckpt.extra.get("val_episode")!r}); the data gives {have} (held out '
                                       f'{val_path.name!r})')
         episodes = ds_mod.load_all(train_paths + [val_path], cfg, tolerance, min_steps, task, progress)
+        data_info = ds_mod.data_summary(episodes)  # action topic of every episode, duplicates dropped
+        if dist_info.main:
+            for line in ds_mod.data_log_lines(episodes):
+                print(f'exact train: {line}', file=sys.stderr)
         train_set = ds_mod.EpisodeDataset(episodes[:-1], cfg,
                                           normalizer=ckpt.normalizer if ckpt is not None else None)
         val_set = ds_mod.EpisodeDataset(episodes[-1:], cfg, normalizer=train_set.normalizer)
@@ -433,7 +439,7 @@ def train(config: PolicyConfig | str | Path | None, task: str, data: str | Path 
             'world_size': dist_info.world, 'batch_size': batch_size, 'global_batch_size': batch_size * dist_info.world,
             'image_streams': list(cfg.image_streams), 'image_size': [cfg.image_height, cfg.image_width],
             'action_mode': cfg.action_mode, 'train_episodes': train_set.names, 'val_episode': val_set.names[0],
-            'train_samples': len(train_set), 'val_samples': len(val_set),
+            'train_samples': len(train_set), 'val_samples': len(val_set), **data_info,
             'dropped_pause_steps': {'train': train_set.dropped_pause_steps, 'val': val_set.dropped_pause_steps},
             'trimmed_hold_steps': {'train': train_set.trimmed_hold_steps, 'val': val_set.trimmed_hold_steps},
             'image_cache_mib': (train_set.image_bytes + val_set.image_bytes) / 2**20,

@@ -18,7 +18,8 @@ What is read and how (``load_dataset``):
 
 Checks (never a silent wrong fit): a missing topic, joint names that are not the four joints, a valve value
 outside 0..16380 counts or stamps that go backwards are errors naming the bag and topic; duplicated stamps
-and non-finite positions are dropped and gaps (joint states or valve commands missing for longer than
+(the same timeline check as the training data: ``exact.data.bagio.clean_timeline``) and non-finite positions
+are dropped and gaps (joint states or valve commands missing for longer than
 ``max_gap``) split the recording into segments, each with a warning saying what was dropped and how much.
 Segments shorter than ``min_samples`` are dropped with a warning. Warnings are collected in
 ``Dataset.warnings`` and also issued as ``DataWarning``. Joint limits (``limits``, the machine file by
@@ -199,28 +200,11 @@ class Dataset:
 # one bag
 
 
-def _clean_stamps(path: Path, topic: str, stamps: np.ndarray, values: np.ndarray, out: list[str]) -> np.ndarray:
-    """Indices of messages to keep: error on stamps going backwards, drop duplicated stamps (warned)."""
-    if len(stamps) == 0:
-        raise bagio.BagError(path, 'topic has no messages', topic)
-    if not np.all(np.isfinite(stamps)):
-        raise bagio.BagError(path, f'{int((~np.isfinite(stamps)).sum())} non-finite header stamps', topic)
-    d = np.diff(stamps)
-    back = np.flatnonzero(d < 0)
-    if len(back):
-        i = int(back[0]) + 1
-        raise bagio.BagError(path, f'header stamps are not monotonic: {len(back)} go backwards (first: message '
-                                   f'{i} at t={stamps[i]:.6f} s after t={stamps[i - 1]:.6f} s); the recording '
-                                   f'cannot be put on one time line (fix its clock or split the bag)', topic)
-    dup = np.flatnonzero(d == 0) + 1
-    keep = np.ones(len(stamps), bool)
-    if len(dup):
-        differ = int(np.sum(np.any(values[dup] != values[dup - 1], axis=1)))
-        keep[dup] = False
-        extra = f', {differ} of them with different values' if differ else ''
-        out.append(f'{path.name} [{topic}]: dropped {len(dup)} of {len(stamps)} messages '
-                   f'({100 * len(dup) / len(stamps):.1f}%) with a duplicated header stamp{extra} (kept the first)')
-    return np.flatnonzero(keep)
+def _timeline_warning(path: Path, series: bagio.Series, out: list[str]) -> None:
+    """Add the duplicate count of bagio's timeline check (``bagio.clean_timeline``) to the warnings."""
+    w = series.timeline.warning(path.name) if series.timeline is not None else None
+    if w:
+        out.append(w)
 
 
 def _runs(ok: np.ndarray) -> list[tuple[int, int]]:
@@ -247,6 +231,8 @@ def load_bag(path: str | Path, options: LoadOptions = LoadOptions(),
     notes = [] if notes is None else notes
     dt = options.dt
     topics = [schema.JOINT_STATES, schema.VALVE_CMD] + ([options.payload_topic] if options.payload_topic else [])
+    # the timeline check of every bag consumer (bagio.clean_timeline): stamps going backwards are a BagError,
+    # messages repeating the stamp before them are dropped and counted (warned below)
     series = bagio.read_bag(path, topics, require=[schema.JOINT_STATES, schema.VALVE_CMD])
     js, vc = series[schema.JOINT_STATES], series[schema.VALVE_CMD]
     if js.msgtype != schema.JOINT_STATE_TYPE:
@@ -261,12 +247,12 @@ def load_bag(path: str | Path, options: LoadOptions = LoadOptions(),
         raise bagio.BagError(path, f'{int(bad.any(axis=1).sum())} valve commands outside [{VALVE_MIN}, {VALVE_MAX}] '
                                    f'counts (first: message {i}, joint {JOINT_NAMES[j]} = {vc.values[i, j]:.0f})',
                              schema.VALVE_CMD)
-    keep = _clean_stamps(path, schema.VALVE_CMD, vc.stamps, vc.values, out)
-    vt, vv = vc.stamps[keep], vc.values[keep]
+    _timeline_warning(path, vc, out)
+    vt, vv = vc.stamps, vc.values
 
-    # joint states: stamps, non-finite positions
-    keep = _clean_stamps(path, schema.JOINT_STATES, js.stamps, js.values, out)
-    jt, jq = js.stamps[keep], js.values[keep]
+    # joint states: stamps (checked by bagio.read_bag), non-finite positions
+    _timeline_warning(path, js, out)
+    jt, jq = js.stamps, js.values
     finite = np.all(np.isfinite(jq), axis=1)
     if not finite.all():
         n_bad = int((~finite).sum())
@@ -306,8 +292,8 @@ def load_bag(path: str | Path, options: LoadOptions = LoadOptions(),
             raise bagio.BagError(path, f'payload topic must be one of {list(PAYLOAD_TYPES)}, found {ps.msgtype}',
                                  options.payload_topic)
         pv = np.array([float(m.data) for m in ps.values])
-        pk = _clean_stamps(path, options.payload_topic, ps.stamps, pv[:, None], out)
-        payload_t, payload_v = ps.stamps[pk] - t_origin, pv[pk]
+        _timeline_warning(path, ps, out)
+        payload_t, payload_v = ps.stamps - t_origin, pv
 
     segments: list[Segment] = []
     dropped_short = 0

@@ -1,14 +1,17 @@
-"""act_policy: the ACT policy on the machine's inputs at 10 Hz (a thin wrapper of exact.policy and exact.control.guard).
+"""act_policy: the ACT policy on the machine's inputs at 10 Hz (a thin wrapper of exact.policy and exact.control).
 
 Inputs: joint states (``joints_topic``), the preprocessed camera image and, for the dig tasks, the dig/dump
-elevation images (sensor_msgs/Image or CompressedImage, any size: resized to the checkpoint's). Every control
-period it checks that each input the checkpoint needs is fresh (header stamp within ``max_age_*`` of the node
-clock), runs inference and temporal ensembling (``exact.policy.inference.PolicyRunner``; several comma-separated
-checkpoints run as one ``PolicyAverage``; ``execution`` picks how chunks are executed, as ``exact eval
---execution``) and publishes the action:
-a ValveCommand (valve tasks) or a JointState of joint targets (joint task), plus the ActionChunk it came from.
-Stale inputs give the hold action (neutral valves / the last measured joints) instead, reset the ensembler and are
-counted; so are steps whose compute time overran the control period (``~/status``, diagnostic_msgs).
+elevation images (sensor_msgs/Image rgb8/bgr8 or CompressedImage of the checkpoint's size; another size is
+resized only with ``resize_images``). Each message is validated on arrival (``exact.control.inputs``): a NaN/inf,
+short or unnamed joint state, an empty, undecodable, non-RGB or wrongly sized image is refused, counted by reason
+(``refused_<reason>`` in ``~/status``) and marks its input bad until a good one arrives. Every control period the
+node checks that each input the checkpoint needs is fresh (header stamp within ``max_age_*`` of the node clock)
+and not bad, runs inference and temporal ensembling (``exact.policy.inference.PolicyRunner``; several
+comma-separated checkpoints run as one ``PolicyAverage``; ``execution`` as ``exact eval --execution``) and
+publishes a ValveCommand (valve tasks) or a JointState of joint targets (joint task), plus the ActionChunk.
+Stale or bad inputs, and inference that raises (``step_errors``), give the hold action (neutral valves / the last
+good measured joints) at once instead and reset the ensembler; the node never exits on an input. Counted in
+``~/status`` (diagnostic_msgs, WARN while an input is bad) with steps that overran the control period.
 """
 
 from __future__ import annotations
@@ -23,13 +26,13 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import CompressedImage, Image, JointState
 
 from exact.control.guard import GuardConfig, InputGuard, safe_action
-from exact.data.bagio import decode_image
+from exact.control.inputs import InputRefused, RefusalLog, check_joints, decode_checked
 from exact.machine.params import load_excavator
 from exact.policy.checkpoint import run_checkpoints
 from exact.policy.eval_execution import parse_execution
 from exact.policy.inference import PolicyAverage, PolicyRunner
 from exact_msgs.msg import ActionChunk, ValveCommand
-from exact_ros.convert import from_time, joint_positions, joint_state_msg, to_time, valve_msg
+from exact_ros.convert import from_time, joint_state_msg, to_time, valve_msg
 from exact_ros.node_main import run_node
 
 #: (name, default, description with units, read_only)
@@ -48,6 +51,8 @@ PARAMETERS: tuple[tuple[str, object, str, bool], ...] = (
     ('joints_topic', '/excavator/joint_states', 'measured joints (JointState)', True),
     ('camera_topic', '/camera/front/preprocessed', 'front camera image (Image or CompressedImage)', True),
     ('camera_compressed', False, 'camera_topic carries CompressedImage', True),
+    ('resize_images', False, "images of another size than the checkpoint's: resized (area) if true, else refused "
+     "('image_size': hold action)", True),
     ('dig_topic', '/elevation/dig', 'dig-zone elevation image (Image)', True),
     ('dump_topic', '/elevation/dump', 'dump-zone elevation image (Image)', True),
     ('valve_topic', '/excavator/valve_cmd', 'ValveCommand output (valve tasks)', True),
@@ -74,10 +79,11 @@ class ActPolicy(Node):
 
         torch.set_num_threads(max(1, int(p['threads'])))
         paths = [f for s in str(p['checkpoint']).split(',') if s.strip() for f in run_checkpoints(s.strip())]
+        self.resize = bool(p['resize_images'])
         if len(paths) > 1:
-            self.runner = PolicyAverage.from_checkpoints(paths, resize=True)
+            self.runner = PolicyAverage.from_checkpoints(paths, resize=self.resize)
         else:
-            self.runner = PolicyRunner.from_checkpoint(paths[0], resize=True)
+            self.runner = PolicyRunner.from_checkpoint(paths[0], resize=self.resize)
         cfg = self.runner.config
         try:
             execution = parse_execution(p['execution'] or 'config')
@@ -94,8 +100,9 @@ class ActPolicy(Node):
         self.period = 1.0 / p['rate_hz']
         self.joints: np.ndarray | None = None
         self.images: dict[str, np.ndarray] = {}
+        self.refusals = RefusalLog()  # inputs whose last message was refused (bad), counts by reason
         self.counters = {'steps': 0, 'stale_steps': 0, 'held_steps': 0, 'non_finite': 0, 'clamped': 0,
-                         'deadline_overruns': 0}
+                         'deadline_overruns': 0, 'step_errors': 0}
         self.step_times: list[float] = []
         self.create_subscription(JointState, p['joints_topic'], self._on_joints, qos_profile_sensor_data)
         topics = {'camera': p['camera_topic'], 'dig': p['dig_topic'], 'dump': p['dump_topic']}
@@ -113,7 +120,7 @@ class ActPolicy(Node):
         self._image_stamps: dict[str, float] = {}
         if self.trigger == 'timer':
             self.create_timer(self.period, self._on_control)
-        # in both modes: the moment an input goes stale, the hold action (a silent policy is caught too)
+        # in both modes: the moment an input goes stale or bad, the hold action (a silent policy is caught too)
         self.create_timer(1.0 / p['guard_rate_hz'], self._on_guard)
         self.create_timer(1.0, self._on_status)
         how = execution.describe(cfg.chunk_size, cfg.temporal_ensemble_m, cfg.temporal_ensemble_mode)
@@ -123,24 +130,37 @@ class ActPolicy(Node):
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
+    def _refuse(self, name: str, exc: InputRefused) -> None:
+        """A bad message: counted, its input bad; when it just turned bad, the hold action and a status at once."""
+        self.get_logger().warning(f'{name} refused: {exc}: hold action', throttle_duration_sec=1.0)
+        if self.refusals.refuse(name, exc.reason):
+            self._on_guard()
+            self._on_status()
+
+    def _accept(self, name: str) -> None:
+        if self.refusals.accept(name):
+            self._on_status()
+
     def _on_joints(self, msg: JointState) -> None:
         try:
-            self.joints = joint_positions(msg)
-        except ValueError as exc:
-            self.get_logger().error(f'joint states refused: {exc}', throttle_duration_sec=1.0)
-            return
+            self.joints = check_joints(msg.name, msg.position)
+        except InputRefused as exc:
+            return self._refuse('joints', exc)
+        self._accept('joints')
         self.guard.update('joints', from_time(msg.header.stamp))
         if self.trigger == 'joints':
             self._pending = from_time(msg.header.stamp)
             self._try_step()
 
     def _image_cb(self, stream: str):
+        cfg = self.runner.config
+
         def callback(msg) -> None:
             try:
-                self.images[stream] = decode_image(msg)
-            except ValueError as exc:
-                self.get_logger().error(f'{stream} image refused: {exc}', throttle_duration_sec=1.0)
-                return
+                self.images[stream] = decode_checked(msg, cfg.image_height, cfg.image_width, self.resize)
+            except InputRefused as exc:
+                return self._refuse(stream, exc)
+            self._accept(stream)
             self.guard.update(stream, from_time(msg.header.stamp))
             self._image_stamps[stream] = from_time(msg.header.stamp)
             self._try_step()
@@ -155,8 +175,8 @@ class ActPolicy(Node):
             self._on_control()
 
     def _on_guard(self) -> None:
-        """Between control steps: the moment an input goes stale, send the hold action (do not wait a period)."""
-        if self._was_fresh and not self.guard.check(self._now()).fresh:
+        """Between control steps: the moment an input goes stale or bad, send the hold action (not a period later)."""
+        if self._was_fresh and (self.refusals.bad or not self.guard.check(self._now()).fresh):
             self._on_control()
 
     def _on_control(self) -> None:
@@ -164,17 +184,23 @@ class ActPolicy(Node):
         now = self._now()
         check = self.guard.check(now)
         action = chunk = None
-        if check.fresh:
-            action, chunk = self.runner.step(self.joints, {s: self.images[s] for s in self.streams})
-        else:
-            self.counters['stale_steps'] += 1
-            if self._was_fresh:
-                self.get_logger().warning(f'{check.describe()}: hold action', throttle_duration_sec=1.0)
-            self.runner.reset()  # a stale gap breaks the chunks' continuity
-        self._was_fresh = check.fresh
-        hold_q = self.joints if self.joints is not None else np.zeros(4)
-        out, flags = safe_action(action, self.mode, check.fresh, hold_q, self._qmin, self._qmax)
         c = self.counters
+        if check.fresh and not self.refusals.bad:
+            try:
+                action, chunk = self.runner.step(self.joints, {s: self.images[s] for s in self.streams})
+            except Exception as exc:  # noqa: BLE001 - whatever inference raises: hold, count, keep running
+                c['step_errors'] += 1
+                self.get_logger().error(f'step failed ({type(exc).__name__}: {exc}): hold action',
+                                        throttle_duration_sec=5.0)
+                self.runner.reset()
+        else:
+            c['stale_steps'] += not check.fresh
+            if self._was_fresh:
+                self.get_logger().warning(f'{self._describe(check)}: hold action', throttle_duration_sec=1.0)
+            self.runner.reset()  # a stale or bad gap breaks the chunks' continuity
+        self._was_fresh = action is not None
+        hold_q = self.joints if self.joints is not None else np.zeros(4)
+        out, flags = safe_action(action, self.mode, action is not None, hold_q, self._qmin, self._qmax)
         c['steps'] += 1
         c['held_steps'] += flags.held
         c['non_finite'] += flags.non_finite
@@ -197,13 +223,18 @@ class ActPolicy(Node):
             self.get_logger().warning(f'step took {1e3 * dt:.1f} ms > {1e3 * self.period:.0f} ms period',
                                       throttle_duration_sec=5.0)
 
+    def _describe(self, check) -> str:
+        return check.describe() + (f'; {self.refusals.describe()}' if self.refusals.bad else '')
+
     def _on_status(self) -> None:
         times = np.asarray(self.step_times[-100:]) * 1e3
-        kv = {**{k: str(v) for k, v in self.counters.items()},
+        kv = {**{k: str(v) for k, v in {**self.counters, **self.refusals.counters()}.items()},
+              'refused_inputs': self.refusals.flags(),
               'step_ms_p50': f'{np.percentile(times, 50):.2f}' if len(times) else 'nan',
               'step_ms_p99': f'{np.percentile(times, 99):.2f}' if len(times) else 'nan'}
-        level = DiagnosticStatus.OK if not self.counters['deadline_overruns'] else DiagnosticStatus.WARN
-        msg = DiagnosticStatus(level=level, name='act_policy', message=self.guard.check(self._now()).describe(),
+        warn = self.refusals.bad or self.counters['deadline_overruns']
+        msg = DiagnosticStatus(level=DiagnosticStatus.WARN if warn else DiagnosticStatus.OK, name='act_policy',
+                               message=self._describe(self.guard.check(self._now())),
                                values=[KeyValue(key=k, value=v) for k, v in kv.items()])
         self._status_pub.publish(msg)
 

@@ -20,8 +20,9 @@ frame of step k at step k (its last frames repeat after its end), re-stamped. Se
 Topics are the schema's; remap them with ``--ros-args -r``.
 
 Simulated remote control (``rc_mode``, on the same bus; ``exact.bridge.rc.SimulatedRC``): ``off``; ``hold``: the
-operator holds the autonomy enable from the start; ``on_ready``: the operator presses it once the bridge is
-ready (its BridgeHeartbeat frames are on the bus) - how the demo arms. RcCommand + RcStatus frames every 20 ms;
+enable held from the start (never a press, so the bridge never arms: each arming needs a press seen after a
+release); ``on_ready``: released until the bridge is ready (its BridgeHeartbeat frames are on the bus), then
+pressed - how the demo arms. RcCommand + RcStatus frames every 20 ms;
 the levers follow ``~/rc_levers`` (ValveCommand; a lever past the bridge's threshold takes over), the enable
 ``~/rc_enable`` (std_srvs/SetBool).
 """
