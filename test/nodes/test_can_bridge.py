@@ -99,6 +99,8 @@ class Rig:
 
     def drain(self) -> None:
         while (msg := self.peer.recv(timeout=0.0)) is not None:
+            if self.codec.kind_of(msg.arbitration_id) is None:
+                continue  # other traffic on the bus (a flood test)
             frame = self.codec.decode(msg)
             assert frame is not None, f'undecodable frame from the node: {self.codec.last_error}'
             (self.heartbeats if isinstance(frame, Heartbeat) else self.frames).append(frame)

@@ -111,6 +111,7 @@ class CanBridge(LifecycleNode):
         self._auto_arm_pending = False
         self._entities: list = []  # (destroy function, entity) of what configure created
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._tx_counter = (0, 0)  # the next ValveCommand / heartbeat counters, kept across cleanup/configure
         self._rx: collections.deque = collections.deque(maxlen=_RX_QUEUE)
         self._rx_ids: frozenset[int] = frozenset()
         self.rx_counts = {'other_id': 0, 'dropped': 0}  # written by the reader thread only (keys fixed)
@@ -130,6 +131,8 @@ class CanBridge(LifecycleNode):
             self._log = FrameLogger(p['log_file']) if p['log_file'] else None
             what = f"DBC {p['dbc_file'] or '(default)'}: "
             self.bridge = ValveBridge(config, dbc_path=p['dbc_file'] or None, logger=self._log)
+            # the rolling counters go on across a reconfigure (a receiver would see a restart as a step back)
+            self.bridge._tx_counter, self.bridge._hb_counter = self._tx_counter
             what = f"bus {p['can_interface']}:{p['can_channel']}: "
             self.bus = can.Bus(interface=p['can_interface'], channel=p['can_channel'], receive_own_messages=False)
         except Exception as exc:  # any failure here fails the transition, with the reason
@@ -205,6 +208,8 @@ class CanBridge(LifecycleNode):
             except Exception as exc:  # noqa: BLE001 - the context may be gone; the bus must still close
                 log.warning(f'{reason}: could not destroy {entity}: {exc}')
         self._entities = []
+        if self.bridge is not None:
+            self._tx_counter = (self.bridge._tx_counter, self.bridge._hb_counter)
         if self._reader is not None:
             self._reader.join(timeout=1.0)
             self._reader = None
