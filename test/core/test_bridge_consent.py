@@ -268,7 +268,8 @@ def test_rc_counter_must_advance_and_old_frames_are_refused():
     gap = rc.frames(wall)
     skips = bridge.codec.counter_skips['rc']
     assert bridge.on_frame(gap[0], now, wall) is not None and bridge.codec.counter_skips['rc'] == skips + 1
-    rep = can.Message(arbitration_id=gap[0].arbitration_id, data=gap[0].data, is_extended_id=True, timestamp=wall + 0.02)
+    rep = can.Message(arbitration_id=gap[0].arbitration_id, data=gap[0].data, is_extended_id=True,
+                      timestamp=wall + 0.02)
     assert bridge.on_frame(rep, now + 0.02, wall + 0.02) is None and bridge.codec.last_reason == 'counter_repeat'
     rc._counter = (rc._counter - 3) % 16
     back = rc.frames(wall + 0.04)
@@ -380,7 +381,7 @@ def test_property_wrapper_codec_raising_bus_and_time_going_backwards():
     cfg = SafetyConfig(require_consent=True)
     lo, hi = np.array(cfg.envelope_min), np.array(cfg.envelope_max)
     rx = ValveCodec(check_counter=False)
-    for episode in range(40):
+    for _episode in range(40):
         bridge = ValveBridge(cfg)
         bridge.safety.arm_on_enable = True
         rc = SimulatedRC(ValveCodec())

@@ -1,4 +1,6 @@
-"""The valve path tried as an attacker on the same host and as a fault on the bus (issue 12's table), real DDS + virtual bus.
+"""The valve path tried as an attacker on the same host and as a fault on the bus (issue 12's table).
+
+Real DDS on loopback and the python-can virtual bus.
 
 Each test asserts the safe outcome and prints the number. Trial counts are small for CI; ``EXACT_SAFETY_TRIALS``
 raises them (``tools/bench_bridge_safety.sh`` runs 50 / 100).
@@ -19,13 +21,13 @@ from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
+from test_can_bridge import SUCCESS, Rig
 
 from exact.bridge import STATE_ARMED, STATE_FAULT
 from exact.bridge.safety import STATE_OPERATOR
 from exact.constants import NEUTRAL
 from exact_msgs.msg import BridgeStatus, ValveCommand
 from exact_ros.convert import valve_msg
-from test_can_bridge import SUCCESS, Rig
 
 N4 = (NEUTRAL,) * 4
 TRIALS = int(os.environ.get('EXACT_SAFETY_TRIALS', '0'))
@@ -141,7 +143,7 @@ def test_stopped_clock_gives_neutral_within_the_watchdog(rig):
     r.start()
     r.spin_until(lambda: r.node.get_clock().now().nanoseconds * 1e-9 > 1000.0, 'sim time on the bridge')
     delays = []
-    for k in range(trials):
+    for _ in range(trials):
         sim['run'] = True
         r.target = None
         r.spin_until(lambda: r.last() == N4, 'neutral between trials')
@@ -202,7 +204,8 @@ def test_a_flooded_bus_does_not_delay_the_watchdog(rig):
         flood.join()
     rate = flood.sent / (time.monotonic() - t0)
     print(f'flood {rate:.0f} frames/s: time to neutral max {1e3 * max(delays):.0f} ms, median '
-          f'{1e3 * np.median(delays):.0f} ms over {trials} trials; {r.node.rx_counts["other_id"]} foreign frames dropped')
+          f'{1e3 * np.median(delays):.0f} ms over {trials} trials; '
+          f'{r.node.rx_counts["other_id"]} foreign frames dropped')
     assert rate > 5000 and r.node.rx_counts['other_id'] > 0.9 * flood.sent
     assert max(delays) <= 0.2 + 0.01 + 0.03
 

@@ -274,7 +274,8 @@ class ValveBridge:
         self._log(msg)
         try:
             kind = self.codec.kind_of(msg.arbitration_id) if msg.is_extended_id else None
-            if kind in _RC_KINDS and wall_now is not None and not abs(wall_now - float(msg.timestamp)) <= self.rc.timeout_s:
+            stale = wall_now is not None and not abs(wall_now - float(msg.timestamp)) <= self.rc.timeout_s
+            if kind in _RC_KINDS and stale:
                 self.codec.rejected['stale_frame'] += 1
                 self.codec.last_reason = 'stale_frame'
                 self.codec.last_error = f'stale_frame: {kind} frame stamped {wall_now - float(msg.timestamp):.3f} s ago'

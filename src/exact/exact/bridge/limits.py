@@ -85,7 +85,8 @@ class SafetyLimits:
         for name in ('watchdog_timeout_s', 'max_stamp_age_s', 'rc_timeout_s'):
             v = getattr(self, name)
             if not (_real(v) and 0 < v <= HARD_MAXIMA[name]):
-                raise ConfigError(f'{where}: {name}: {v!r} must lie in (0, {HARD_MAXIMA[name]}] [s] (compiled-in maximum)')
+                raise ConfigError(f'{where}: {name}: {v!r} must lie in (0, {HARD_MAXIMA[name]}] [s] '
+                                  '(compiled-in maximum)')
         v = self.max_future_s
         if not (_real(v) and 0 <= v <= HARD_MAXIMA['max_future_s']):
             raise ConfigError(f"{where}: max_future_s: {v!r} must lie in [0, {HARD_MAXIMA['max_future_s']}] [s]")

@@ -33,13 +33,13 @@ import time
 
 import can
 from builtin_interfaces.msg import Time
-from rclpy.clock import Clock, ClockType
-from std_srvs.srv import SetBool
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import CompressedImage, Image, JointState, PointCloud2
+from std_srvs.srv import SetBool
 
 from exact.bridge import Heartbeat, ValveCodec, ValveFrame
 from exact.bridge.rc import SimulatedRC
