@@ -75,7 +75,11 @@ def sample_messages():
     status = ts['exact_msgs/msg/BridgeStatus'](
         header=bagio.header(T0 + 1), state=2, detail='watchdog: last command 0.31 s old', last_command_age=0.3125,
         last_sent=np.array([8190, 8190, 8190, 8190], dtype=np.uint16), frames_sent=2**40, commands_received=12,
-        commands_clamped=3, commands_rejected=4, watchdog_trips=1, rc_frames_decoded=7)
+        commands_clamped=3, commands_rejected=4, watchdog_trips=1, rc_frames_decoded=7, rc_state=1, rc_enable=True,
+        rc_age=0.015625, takeovers=1, consent_losses=2, arms_refused=3, send_errors=0, receive_errors=0,
+        foreign_valve_frames=0, source='0f1e', reject_reasons=['not_armed', 'foreign_source'],
+        reject_counts=np.array([4, 1], dtype=np.uint64), frame_reject_reasons=['too_early'],
+        frame_reject_counts=np.array([2], dtype=np.uint64))
     return [
         (schema.VALVE_CMD, schema.VALVE_COMMAND_TYPE, bagio.make_valve_command(T0, [0, 8190, 16380, 65535])),
         (schema.RC_VALVE_CMD, schema.VALVE_COMMAND_TYPE, bagio.make_valve_command(T0, [1, 2, 3, 4])),
