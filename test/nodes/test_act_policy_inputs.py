@@ -106,6 +106,13 @@ class PolicyProcess:
         self.js_pub.publish(self.source['joints'](t))
         self.cam_pub.publish(self.source['camera'](t))
 
+    def switch(self, stream: str, factory: Callable[[float], object]) -> float:
+        """Feed ``stream`` from ``factory`` from now on, its first message at once; returns that message's stamp."""
+        self.source[stream] = factory
+        t = self.now()
+        (self.js_pub if stream == 'joints' else self.cam_pub).publish(factory(t))
+        return t
+
     def spin_until(self, predicate: Callable[[], bool], timeout: float, what: str) -> None:
         def check():
             if self.proc.poll() is not None:
@@ -192,8 +199,7 @@ def test_bad_input_holds_is_counted_and_recovers(case, request):
     key = f'refused_{case.reason}'
     before = int(status_dict(p.statuses[-1])[key])  # published before the first bad message was sent
     n_status = len(p.statuses)
-    t_bad = p.now()
-    p.source[case.stream] = case.bad
+    t_bad = p.switch(case.stream, case.bad)
     # the status that reflects the refusal (published the moment the input turned bad)
     p.spin_until(lambda: any(status_dict(s)['refused_inputs'] == f'{case.stream}:{case.reason}'
                              for s in p.statuses[n_status:]), 20, f'a status reporting {case.reason}')
@@ -211,7 +217,7 @@ def test_bad_input_holds_is_counted_and_recovers(case, request):
     assert all(v == HOLD for v in p.outputs_after(t_bad)[held_within:]), p.outputs_after(t_bad)
     assert p.proc.poll() is None
     # good inputs again: the flag clears and the policy's output returns
-    p.source[case.stream] = p.good[case.stream]
+    p.switch(case.stream, p.good[case.stream])
     t_good = p.wait_live()
     assert p.proc.poll() is None
     print(f'{case.name}: alive, hold within {held_within} step(s), {key} {status_dict(status)[key]} in the first '
@@ -291,6 +297,7 @@ def test_joint_task_holds_the_last_good_joints_and_survives_inference_errors(tmp
         # bad joints: hold position = the last good measured joints
         source['joints'] = lambda t: joints(t, positions=[0.1, float('nan'), 1.3, 0.5])
         t_bad = now()
+        js_pub.publish(source['joints'](t_bad))  # the first bad message at once, stamped t_bad
         ros.spin_until(lambda: any(np.allclose(q, Q) for q in after(t_bad)), 10, 'the hold position')
         held = [np.allclose(q, Q) for q in after(t_bad)].index(True)
         assert held <= 1 and node.refusals.bad == {'joints': 'joints_non_finite'}
