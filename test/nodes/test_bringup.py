@@ -37,12 +37,13 @@ def test_reach_graph_comes_up_and_closes_the_loop(tmp_path: Path):
                        'the CAN bridge to send frames')
         assert not graph.dead(), {n: list(graph.output[n])[-5:] for n in graph.dead()}
         assert images[-1].height == 32 and images[-1].width == 48
-        # armed by the graph; on a loaded machine a late policy step may put it in watchdog neutral for a moment
-        # (the safety behaviour), never in e-stop or fault
-        assert any(m.state == BridgeStatus.STATE_ARMED for m in status)
+        # armed through the simulated RC's enable press; on a loaded machine a late policy step may put it in
+        # watchdog neutral for a moment (the safety behaviour), a stalled RC disarm it until the simulated operator
+        # presses again - never e-stop or fault
+        ros.spin_until(lambda: any(m.state == BridgeStatus.STATE_ARMED and m.rc_enable for m in status), 30,
+                       'the bridge armed through the RC enable')
         assert all(m.state in (BridgeStatus.STATE_ARMED, BridgeStatus.STATE_WATCHDOG_NEUTRAL,
                                BridgeStatus.STATE_DISARMED) for m in status), {m.state for m in status}
-        assert status[-1].state != BridgeStatus.STATE_DISARMED
         # the simulator moves under the commands that came back over the CAN bus
         n0 = len(joints)
         ros.spin_until(lambda: len(joints) > n0 + 10, 30, 'more joint states')

@@ -268,8 +268,10 @@ class ValveBridge:
             msg: the frame.
             now: steady time of receipt [s]; with it, a checked RC frame updates the operator's input at once
                 (a takeover does not wait for the next tick).
-            wall_now: the clock of ``msg.timestamp`` (python-can: wall time) [s]; with it, RC frames whose
-                timestamp is further than ``rc_timeout_s`` from it are refused (``stale_frame``).
+            wall_now: the clock of ``msg.timestamp`` (python-can: wall time) [s]; with it (the live receive
+                path), the timing checks apply: RC frames whose timestamp is further than ``rc_timeout_s`` from it
+                are refused (``stale_frame``), and so are RC frames less than ``rc_min_interval_s`` after the
+                previous accepted one of that id (``too_early``). Without it (offline decoding) neither applies.
         """
         self._log(msg)
         try:
@@ -280,7 +282,7 @@ class ValveBridge:
                 self.codec.last_reason = 'stale_frame'
                 self.codec.last_error = f'stale_frame: {kind} frame stamped {wall_now - float(msg.timestamp):.3f} s ago'
                 return None
-            if kind in _RC_KINDS:
+            if kind in _RC_KINDS and wall_now is not None:
                 ts, last = float(msg.timestamp), self._rc_last_ts.get(msg.arbitration_id)
                 if last is not None and 0.0 <= ts - last < self.rc_min_interval_s:
                     self.codec.rejected['too_early'] += 1

@@ -41,7 +41,7 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import CompressedImage, Image, JointState, PointCloud2
 from std_srvs.srv import SetBool
 
-from exact.bridge import Heartbeat, ValveCodec, ValveFrame
+from exact.bridge import STATE_DISARMED, Heartbeat, ValveCodec, ValveFrame
 from exact.bridge.rc import SimulatedRC
 from exact.data import schema
 from exact.data.bagio import BagError
@@ -175,6 +175,7 @@ class SimExcavator(Node):
         if p['rc_mode'] != 'off':
             self.rc = SimulatedRC(self._codec)
             self.rc.enable = p['rc_mode'] == 'hold'
+            self._rc_pressed_at = self._rc_released_at = -1e9
             self.create_subscription(ValveCommand, '~/rc_levers', self._on_rc_levers, reliable)
             self.create_service(SetBool, '~/rc_enable', self._on_rc_enable)
             self.create_timer(self.rc.period_s, self._on_rc, clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -223,12 +224,24 @@ class SimExcavator(Node):
                 decoded = self._codec.decode(frame)
                 if isinstance(decoded, ValveFrame) and decoded.kind == 'valve' and self._p['command_source'] == 'can':
                     self._command(decoded.values, 'CAN valve frame')
-                elif isinstance(decoded, Heartbeat) and self.rc is not None and self._p['rc_mode'] == 'on_ready' \
-                        and not self.rc.enable:
-                    self.rc.enable = True  # the operator sees the bridge ready and engages autonomy
-                    self.get_logger().info('simulated RC: bridge ready, autonomy enable pressed')
+                elif isinstance(decoded, Heartbeat) and self.rc is not None and self._p['rc_mode'] == 'on_ready':
+                    self._operator_sees(decoded.state)
         except can.CanError as exc:
             self.get_logger().error(f'CAN receive failed: {exc}', throttle_duration_sec=1.0)
+
+    def _operator_sees(self, state: int) -> None:
+        """rc_mode on_ready: the simulated operator presses the enable when the bridge is ready, and after a
+        disarm (e.g. the RC link stalled past the timeout) releases it and presses again, as a person would."""
+        now = time.monotonic()
+        if not self.rc.enable:
+            if now - self._rc_released_at >= 0.1:
+                self.rc.enable = True
+                self._rc_pressed_at = now
+                self.get_logger().info('simulated RC: bridge ready, autonomy enable pressed')
+        elif state == STATE_DISARMED and now - self._rc_pressed_at > 0.5:
+            self.rc.enable = False
+            self._rc_released_at = now
+            self.get_logger().warning('simulated RC: bridge disarmed, releasing the enable to press it again')
 
     def _on_rc(self) -> None:
         try:
