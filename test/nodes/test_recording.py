@@ -5,15 +5,15 @@ from __future__ import annotations
 
 import uuid
 
-import can
 import numpy as np
 from rclpy.parameter import Parameter
 
-from exact.bridge.codec import ValveCodec
 from exact.constants import NEUTRAL
 from exact.data import bagio, schema
 from exact.policy.config import PolicyConfig
 from exact.policy.dataset import EpisodeDataset
+from exact_msgs.msg import ValveCommand
+from exact_ros.convert import valve_msg
 from exact_ros.nodes.can_bridge import SUCCESS, CanBridge
 from exact_ros.nodes.recorder import Recorder
 from exact_ros.nodes.sim_excavator import SimExcavator
@@ -21,44 +21,46 @@ from rosutil import RosContext
 
 
 def test_rc_session_to_training_bag(tmp_path):
+    """The operator drives the simulated excavator over the RC: ~/rc_levers -> the simulator's RC frames -> can_bridge
+    (disarmed: the operator's fresh command is forwarded as its ValveCommand frames) -> the simulator's valves; the
+    bridge republishes the RC commands on /rc/valve_cmd and the recorder writes the bag."""
     channel = f'rc_{uuid.uuid4().hex[:8]}'
-    rc_bus = can.Bus(interface='virtual', channel=channel, receive_own_messages=False)  # the RC receiver
-    codec = ValveCodec()
     out = tmp_path / 'demo' / 'episode_000'
     sent = []
-    try:
-        with RosContext() as ros:
-            bridge = CanBridge(context=ros.context, parameter_overrides=[
-                Parameter('can_interface', value='virtual'), Parameter('can_channel', value=channel)])
-            ros.executor.add_node(bridge)
-            ros.nodes.append(bridge)
-            assert bridge.trigger_configure() == SUCCESS and bridge.trigger_activate() == SUCCESS
-            peer = ros.node('rc_operator')
-            k = {'n': 0}
+    with RosContext() as ros:
+        bridge = CanBridge(context=ros.context, parameter_overrides=[
+            Parameter('can_interface', value='virtual'), Parameter('can_channel', value=channel)])
+        sim = SimExcavator(context=ros.context, parameter_overrides=[
+            Parameter('valve_model', value='realistic'), Parameter('sensors', value='render'),
+            Parameter('command_source', value='can'), Parameter('can_channel', value=channel),
+            Parameter('rc_mode', value='hold'),  # manual driving: the enable is never pressed, nothing arms
+            Parameter('resolution', value=[32, 48]), Parameter('lidar_every', value=0),
+            Parameter('publish_elevation', value=False), Parameter('lidar_beams', value=[16, 64])])
+        for n in (bridge, sim):
+            ros.executor.add_node(n)
+            ros.nodes.append(n)
+        assert bridge.trigger_configure() == SUCCESS and bridge.trigger_activate() == SUCCESS
+        operator = ros.node('rc_operator')
+        levers = operator.create_publisher(ValveCommand, '/sim_excavator/rc_levers', 10)
+        k = {'n': 0}
 
-            def rc_tick():
-                i = k['n']
-                values = [NEUTRAL + int(3000 * np.sin(0.05 * i + j)) for j in range(4)]
-                rc_bus.send(codec.encode_rc(values, i % 16))
-                sent.append(values)
-                k['n'] += 1
+        def move_levers():
+            i = k['n']
+            values = [NEUTRAL + int(3000 * np.sin(0.05 * i + j)) for j in range(4)]
+            levers.publish(valve_msg(values, 0.0))
+            sent.append(values)
+            k['n'] += 1
 
-            peer.create_timer(0.05, rc_tick)  # the RC receiver sends at 20 Hz (DBC), from the start
-            ros.spin_until(lambda: k['n'] >= 5, 20, 'the RC receiver to be sending')  # before recording starts
-            # on the machine the RC drives the valves directly; here the simulator follows the decoded RC commands
-            remap = ['--ros-args', '-r', f'{schema.VALVE_CMD}:={schema.RC_VALVE_CMD}']
-            sim = SimExcavator(context=ros.context, cli_args=remap, parameter_overrides=[
-                Parameter('valve_model', value='realistic'), Parameter('sensors', value='render'),
-                Parameter('resolution', value=[32, 48]), Parameter('lidar_every', value=0),
-                Parameter('publish_elevation', value=False), Parameter('lidar_beams', value=[16, 64])])
-            rec = Recorder(context=ros.context, parameter_overrides=[Parameter('output', value=str(out))])
-            for n in (sim, rec):
-                ros.executor.add_node(n)
-                ros.nodes.append(n)
-            ros.spin_until(lambda: k['n'] >= 90, 60, '90 RC frames')
-            rec.close()  # finalise the bag (what Ctrl-C does)
-    finally:
-        rc_bus.shutdown()
+        ros.spin_until(lambda: levers.get_subscription_count() > 0, 20, 'the simulated RC to listen')
+        operator.create_timer(0.05, move_levers)  # the operator's hands at 20 Hz
+        ros.spin_until(lambda: bridge.bridge.rc_frames_decoded >= 5, 20, 'RC frames at the bridge')
+        rec = Recorder(context=ros.context, parameter_overrides=[Parameter('output', value=str(out))])
+        ros.executor.add_node(rec)
+        ros.nodes.append(rec)
+        ros.spin_until(lambda: k['n'] >= 90, 60, '90 lever positions')
+        rec.close()  # finalise the bag (what Ctrl-C does)
+        st = bridge.bridge.status(0.0)
+        assert st.state == 0 and st.rc is not None and bridge.bridge.safety.counters.operator_ticks > 100
     topics = bagio.bag_topics(out)
     for t in (schema.JOINT_STATES, schema.RC_VALVE_CMD, schema.CAMERA_FRONT):
         assert topics.get(t, ('', 0))[1] > 20, (t, topics)

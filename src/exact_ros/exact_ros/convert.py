@@ -53,6 +53,8 @@ def joint_state_msg(positions, t: float, velocities=None, frame_id: str = 'base_
 def joint_positions(msg: JointState) -> np.ndarray:
     """(4,) positions [rad] of a JointState in joint order (reordered by name; ValueError naming the joints)."""
     names = list(msg.name)
+    if len(msg.position) != len(names):
+        raise ValueError(f'JointState: {len(msg.position)} positions for {len(names)} names {names}')
     if names == list(JOINT_NAMES):
         return np.asarray(msg.position, dtype=np.float64)
     missing = [n for n in JOINT_NAMES if n not in names]
