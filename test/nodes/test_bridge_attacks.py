@@ -15,6 +15,7 @@ import time
 import can
 import numpy as np
 import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState
 from rcl_interfaces.msg import Parameter as ParameterMsg
@@ -143,23 +144,31 @@ def test_stopped_clock_gives_neutral_within_the_watchdog(rig):
     r.start()
     r.spin_until(lambda: r.node.get_clock().now().nanoseconds * 1e-9 > 1000.0, 'sim time on the bridge')
     delays = []
+    published = []  # (wall time, stamp) of every command of a trial
     for _ in range(trials):
         sim['run'] = True
         r.target = None
         r.spin_until(lambda: r.last() == N4, 'neutral between trials')
+        published.clear()
+
         def publish_sim():  # the policy stamps with the sim clock: once /clock stops, every stamp repeats
+            published.append((time.time(), sim['t']))
             r.publish((NEUTRAL + 500,) * 4, sim['t'])
         tm = r.test.create_timer(0.02, publish_sim)
         r.spin_until(lambda: r.last() == (NEUTRAL + 500,) * 4, 'moving')
         sim['run'] = False  # /clock stops; the publisher goes on with frozen stamps
         t_stop = time.time()
         r.spin_until(lambda: r.last() == N4, 'neutral after /clock stopped')
-        first = next(f for f in r.frames if f.timestamp > t_stop and f.values == N4)
-        delays.append(first.timestamp - t_stop)
+        # the last accepted command: the first one published with the final (frozen) stamp
+        frozen = sim['t']
+        t_ref = min(w for w, st in published if st == frozen)
+        first = next(f for f in r.frames if f.timestamp > t_ref and f.values == N4)
+        delays.append(first.timestamp - t_ref)
+        assert first.timestamp > t_stop
         tm.cancel()
         r.test.destroy_timer(tm)
-    print(f'/clock stopped -> neutral: max {1e3 * max(delays):.0f} ms, median {1e3 * np.median(delays):.0f} ms '
-          f'over {trials} trials')
+    print(f'/clock stopped -> neutral after the last accepted command\'s publish: max {1e3 * max(delays):.1f} ms, '
+          f'median {1e3 * np.median(delays):.1f} ms over {trials} trials')
     assert max(delays) <= 0.2 + 0.01 + 0.03  # watchdog + one tick + DDS/executor latency on a busy machine
 
 
@@ -231,8 +240,17 @@ def test_oserror_on_send_faults_keeps_the_node_running_and_recovers(rig):
     r.drive_to((NEUTRAL + 800,) * 4)
     r.node.bus = FailingBus(r.node.bus)
     r.node.bus.fail = True
+    diags = []
+    r.test.create_subscription(DiagnosticArray, '/diagnostics', diags.append, 10)
     st = r.new_status(lambda s: s.state == STATE_FAULT and s.send_errors >= 1, 'FAULT by OSError')
     assert 'OSError' in st.detail
+
+    def fault_diag():
+        mine = [d.status[0] for d in diags if d.status and d.status[0].name.startswith(r.ns.lstrip('/'))]
+        return next((d for d in mine if d.level == DiagnosticStatus.ERROR), None)
+    r.spin_until(lambda: fault_diag() is not None, '/diagnostics at level ERROR')
+    kv = {v.key: v.value for v in fault_diag().values}
+    assert kv['state'] == 'FAULT' and int(kv['send_errors']) >= 1 and 'OSError' in kv['last_error']
     r.node.bus.fail = False
     r.drain()
     n = len(r.frames)
