@@ -14,7 +14,6 @@ import time
 
 import can
 import numpy as np
-import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState
@@ -34,27 +33,14 @@ N4 = (NEUTRAL,) * 4
 TRIALS = int(os.environ.get('EXACT_SAFETY_TRIALS', '0'))
 
 
-@pytest.fixture()
-def rig():
-    rigs = []
-
-    def make(**kw) -> Rig:
-        rigs.append(Rig(**kw))
-        return rigs[-1]
-
-    yield make
-    for r in rigs:
-        r.close()
-
-
 def _call(r: Rig, client, request):
     future = client.call_async(request)
     r.spin_until(future.done, f'{client.srv_name}')
     return future.result()
 
 
-def test_parameter_rewrite_and_lifecycle_cycle_leave_the_bus_neutral(rig):
-    r = rig()
+def test_parameter_rewrite_and_lifecycle_cycle_leave_the_bus_neutral(make_rig):
+    r = make_rig()
     r.start()  # the operator has armed; the policy is not publishing yet
     attacker = r.ros.node('attacker', namespace=r.ns)
     setp = attacker.create_client(SetParameters, f'{r.ns}/can_bridge/set_parameters')
@@ -90,9 +76,9 @@ def test_parameter_rewrite_and_lifecycle_cycle_leave_the_bus_neutral(rig):
     assert r.node.bridge.config.watchdog_timeout_s == 0.2 and r.node.bridge.config.envelope_max == (14190,) * 4
 
 
-def test_arm_refused_without_the_enable(rig):
+def test_arm_refused_without_the_enable(make_rig):
     for rc in (False, True):  # no RC at all; an RC whose enable is released
-        r = rig(rc=rc)
+        r = make_rig(rc=rc)
         r.start(arm=False)
         if rc:
             r.new_status(lambda s: s.rc_state == BridgeStatus.RC_FRESH, 'the RC fresh')
@@ -107,8 +93,8 @@ def test_arm_refused_without_the_enable(rig):
         r.target = None
 
 
-def test_a_second_publisher_faults_the_bridge_to_neutral_within_one_tick(rig):
-    r = rig()
+def test_a_second_publisher_faults_the_bridge_to_neutral_within_one_tick(make_rig):
+    r = make_rig()
     r.start()
     r.drive_to((NEUTRAL + 1000,) * 4)
     intruder = r.ros.node('intruder', namespace=r.ns)
@@ -126,9 +112,9 @@ def test_a_second_publisher_faults_the_bridge_to_neutral_within_one_tick(rig):
     assert dict(zip(st.reject_reasons, st.reject_counts)).get('foreign_source', 0) >= 1
 
 
-def test_stopped_clock_gives_neutral_within_the_watchdog(rig):
+def test_stopped_clock_gives_neutral_within_the_watchdog(make_rig):
     trials = TRIALS or 8
-    r = rig(cli_args=['--ros-args', '-p', 'use_sim_time:=true'])
+    r = make_rig(cli_args=['--ros-args', '-p', 'use_sim_time:=true'])
     from rosgraph_msgs.msg import Clock as ClockMsg
 
     clock_pub = r.test.create_publisher(ClockMsg, '/clock', 10)
@@ -192,9 +178,9 @@ class Flood(threading.Thread):
         self.bus.shutdown()
 
 
-def test_a_flooded_bus_does_not_delay_the_watchdog(rig):
+def test_a_flooded_bus_does_not_delay_the_watchdog(make_rig):
     trials = TRIALS or 8
-    r = rig()
+    r = make_rig()
     r.start()
     flood = Flood(r.channel, 10000)
     flood.start()
@@ -234,8 +220,8 @@ class FailingBus:
         return getattr(self.bus, name)
 
 
-def test_oserror_on_send_faults_keeps_the_node_running_and_recovers(rig):
-    r = rig()
+def test_oserror_on_send_faults_keeps_the_node_running_and_recovers(make_rig):
+    r = make_rig()
     r.start()
     r.drive_to((NEUTRAL + 800,) * 4)
     r.node.bus = FailingBus(r.node.bus)
@@ -262,8 +248,8 @@ def test_oserror_on_send_faults_keeps_the_node_running_and_recovers(rig):
     r.spin_until(lambda: r.last() == (NEUTRAL + 800,) * 4, 'driving again')
 
 
-def test_operator_takeover_within_one_tick(rig):
-    r = rig()
+def test_operator_takeover_within_one_tick(make_rig):
+    r = make_rig()
     r.start()
     r.drive_to((NEUTRAL + 2000, NEUTRAL, NEUTRAL, NEUTRAL))
     lever = (NEUTRAL, NEUTRAL - 2500, NEUTRAL, NEUTRAL)
@@ -282,8 +268,8 @@ def test_operator_takeover_within_one_tick(rig):
     assert r.node.trigger_deactivate() == SUCCESS
 
 
-def test_stale_rc_frames_are_refused_on_the_node(rig):
-    r = rig(rc=False)
+def test_stale_rc_frames_are_refused_on_the_node(make_rig):
+    r = make_rig(rc=False)
     r.configure()
     old = r.codec.encode_rc(N4, 3, timestamp=time.time() - 86400)
     peer = can.Bus(interface='virtual', channel=r.channel, preserve_timestamps=True)
@@ -295,7 +281,7 @@ def test_stale_rc_frames_are_refused_on_the_node(rig):
     assert st.rc_frames_decoded == 0 and st.rc_state == BridgeStatus.RC_LOST
 
 
-def test_parameter_objects_are_read_only_on_the_node(rig):
-    r = rig(rc=False)
+def test_parameter_objects_are_read_only_on_the_node(make_rig):
+    r = make_rig(rc=False)
     res = r.node.set_parameters([Parameter('auto_arm', value=True)])
     assert not res[0].successful and 'read-only' in res[0].reason

@@ -158,19 +158,6 @@ class Rig:
         self.peer.shutdown()
 
 
-@pytest.fixture()
-def make_rig():
-    rigs: list[Rig] = []
-
-    def make(**kwargs) -> Rig:
-        rigs.append(Rig(**kwargs))
-        return rigs[-1]
-
-    yield make
-    for r in rigs:
-        r.close()
-
-
 def _values(frames) -> np.ndarray:
     return np.array([f.values for f in frames], dtype=np.int64).reshape(-1, 4)
 
