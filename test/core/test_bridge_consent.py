@@ -166,11 +166,28 @@ def test_command_sources_from_graph_and_sequence_numbers():
     from exact.bridge.core import CommandSources
 
     s = CommandSources()
-    assert s.identify([], 1) is None
-    assert s.identify(['aa'], 1) == 'aa' and s.identify(['aa'], 2) == 'aa'
-    assert s.identify(['aa'], 2) != 'aa'  # a sequence number that does not increase: a second writer
-    assert s.identify(['aa', 'bb'], 9).startswith('2 publishers')
-    assert s.identify(['bb'], 1) == 'bb'  # a new publisher starts its own sequence
+    assert s.identify([], 1) == (None, '')
+    assert s.identify(['aa'], 1) == ('aa', '') and s.identify(['aa'], 2) == ('aa', '')
+    assert 'second writer' in s.identify(['aa'], 2)[1]  # a sequence number that does not increase
+    assert s.identify(['aa', 'bb'], 9)[1].startswith('2 publishers')
+    assert s.identify(['bb'], 1) == ('bb', '')  # a new publisher starts its own sequence
+
+
+def test_two_publishers_at_arming_fault_instead_of_locking():
+    bridge = ValveBridge()
+    bridge.arm(0.0)
+    r = bridge.submit_published(N4, 0.0, 0.0, 0.0, lambda: ['aa', 'bb'], 1)
+    assert r.reason == 'foreign_source' and bridge.safety.state == STATE_FAULT
+    bridge.clear_fault(0.01)
+    bridge.arm(0.02)
+    assert bridge.submit_published(N4, 0.02, 0.02, 0.02, lambda: ['aa'], 5) and bridge.safety.source == 'aa'
+    assert bridge.submit_published(N4, 0.03, 0.03, 0.03, lambda: ['aa'], 6)
+    r = bridge.submit_published(N4, 0.04, 0.04, 0.04, lambda: ['aa'], 2)  # a writer the graph does not show yet
+    assert r.reason == 'foreign_source' and bridge.safety.state == STATE_FAULT
+    bridge.clear_fault(0.05)  # disarmed: who publishes is not asked (no graph query)
+    calls = []
+    assert bridge.submit_published(N4, 0.06, 0.06, 0.06, lambda: calls.append(1) or [], 1).reason == 'not_armed'
+    assert calls == []
 
 
 # ---------------------------------------------------------------------------------------------- two clocks

@@ -13,7 +13,7 @@ No exception leaves ``step``, ``heartbeat``, ``on_frame`` or ``send_neutral``: a
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -26,7 +26,9 @@ from exact.bridge.rc import RcMonitor, RcState
 from exact.bridge.safety import (
     _NEUTRAL_ARRAY,
     NEUTRAL4,
+    STATE_ARMED,
     STATE_FAULT,
+    STATE_WATCHDOG_NEUTRAL,
     EventResult,
     SafetyConfig,
     SafetyStateMachine,
@@ -93,21 +95,23 @@ class CommandSources:
         self._gid: str | None = None
         self._seq: int | None = None
 
-    def identify(self, publishers: Iterable[str], sequence: int | None) -> str | None:
-        """The source token for ``ValveBridge.submit``; ``None`` when the graph shows no publisher yet."""
+    def identify(self, publishers: Iterable[str], sequence: int | None) -> tuple[str | None, str]:
+        """``(source, problem)`` of one command: ``source`` the only publisher's id (``None`` while the graph
+        shows none yet); ``problem`` non-empty when the command cannot come from one source alone (several
+        publishers on the topic, or a publication sequence number that does not increase)."""
         pubs = sorted(set(publishers))
         if not pubs:
-            return None
+            return None, ''
         if len(pubs) > 1:
-            return f'{len(pubs)} publishers: {", ".join(pubs)}'
+            return None, f'{len(pubs)} publishers on the command topic: {", ".join(pubs)}'
         gid = pubs[0]
         if gid != self._gid:
             self._gid, self._seq = gid, None
         if sequence is not None:
             if self._seq is not None and sequence <= self._seq:
-                return f'{gid} sequence {sequence} after {self._seq} (a second writer)'
+                return gid, f'{gid}: publication sequence {sequence} after {self._seq} (a second writer)'
             self._seq = sequence
-        return gid
+        return gid, ''
 
 
 class ValveBridge:
@@ -158,6 +162,18 @@ class ValveBridge:
     def submit(self, values: Any, stamp: float, now: float, stamp_now: float | None = None,
                source: Any = None) -> EventResult:
         """A received valve command (see ``SafetyStateMachine.submit``)."""
+        return self.safety.submit(values, stamp, now, stamp_now, source)
+
+    def submit_published(self, values: Any, stamp: float, now: float, stamp_now: float | None,
+                         publishers: Callable[[], Iterable[str]], sequence: int | None) -> EventResult:
+        """A command from a topic: while armed its source is named by ``CommandSources`` (``publishers()``: the
+        ids of the publishers on the topic now); several publishers or a broken sequence fault the bridge."""
+        source = None
+        if self.safety.state in (STATE_ARMED, STATE_WATCHDOG_NEUTRAL):
+            source, problem = self.sources.identify(publishers(), sequence)
+            if problem:
+                self.safety.counters.commands_received += 1
+                return self.safety.foreign_source(problem, now)
         return self.safety.submit(values, stamp, now, stamp_now, source)
 
     def arm(self, now: float) -> EventResult:

@@ -39,7 +39,7 @@ from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackRet
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
-from exact.bridge import STATE_ARMED, STATE_WATCHDOG_NEUTRAL, EventResult, FrameLogger, ValveBridge, ValveFrame
+from exact.bridge import EventResult, FrameLogger, ValveBridge, ValveFrame
 from exact.bridge.canlog import LOG_SUFFIXES
 from exact.bridge.limits import SafetyLimits, load_limits, narrow
 from exact_msgs.msg import BridgeStatus, ValveCommand
@@ -261,13 +261,11 @@ class CanBridge(LifecycleNode):
     # ------------------------------------------------------------------ callbacks
     def _on_cmd(self, msg: ValveCommand, info: dict) -> None:
         try:
-            source = None
-            if self.bridge.safety.state in (STATE_ARMED, STATE_WATCHDOG_NEUTRAL):  # armed: who sends matters
-                pubs = [bytes(i.endpoint_gid).hex() for i in self.get_publishers_info_by_topic(
-                    self.params['command_topic'])]
-                source = self.bridge.sources.identify(pubs, info.get('publication_sequence_number'))
-            res = self.bridge.submit(valve_values(msg), from_time(msg.header.stamp), time.monotonic(),
-                                     self._ros_now(), source)
+            def publishers():
+                infos = self.get_publishers_info_by_topic(self.params['command_topic'])
+                return [bytes(i.endpoint_gid).hex() for i in infos]
+            res = self.bridge.submit_published(valve_values(msg), from_time(msg.header.stamp), time.monotonic(),
+                                               self._ros_now(), publishers, info.get('publication_sequence_number'))
             if not res:
                 self.get_logger().warning(f'command refused: {res.reason}', throttle_duration_sec=1.0)
         except Exception as exc:  # noqa: BLE001 - a bad message never kills the node
