@@ -156,19 +156,6 @@ class ExcavatorParams:
         if len(signs) != 1:
             raise ValueError('bucket_profile must be a convex polygon')
 
-    @property
-    def wrist_reach(self) -> tuple[float, float]:
-        """Smallest and largest boom-foot to bucket-pin distance the stick limits allow [m]."""
-        lo, hi = self.joint_min[2], self.joint_max[2]
-        l1, l2 = self.boom_length, self.stick_length
-
-        def dist(t: float) -> float:
-            return math.sqrt(l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * math.cos(t))
-
-        far = 0.0 if lo <= 0.0 <= hi else min(abs(lo), abs(hi))
-        near = math.pi if lo <= math.pi <= hi else max(abs(lo), abs(hi))
-        return dist(near), dist(far)
-
 
 def load_excavator(path: str | Path | None = None) -> ExcavatorParams:
     """Load :class:`ExcavatorParams` from YAML (default ``params/machine/excavator_21t.yaml``)."""

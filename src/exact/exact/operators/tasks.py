@@ -20,7 +20,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from exact.constants import NEUTRAL
 from exact.control.servo import JointTracker, ValveMap
 from exact.machine import kinematics
 from exact.operators.criteria import return_tip
@@ -246,7 +245,3 @@ class ScriptedOperator:
     @property
     def phase(self) -> str:
         return 'done' if self.done else self.plan[min(self.index, len(self.plan) - 1)].name
-
-
-def neutral_command() -> np.ndarray:
-    return np.full(4, float(NEUTRAL))

@@ -191,8 +191,3 @@ class ElevationMapper:
         """Colour images per zone, (image_height, image_width, 3) uint8 RGB."""
         return {name: render_elevation(g.heights, self.config) for name, g in self.grids(points).items()}
 
-
-def zone_cell_count(zone: ZoneBox, resolution: float) -> tuple[int, int]:
-    """(rows, cols) of the grid :func:`elevation_grid` builds for ``zone``."""
-    return max(1, int(round(zone.length / resolution))), max(1, int(round(zone.width / resolution)))
-

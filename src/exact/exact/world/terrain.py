@@ -197,10 +197,6 @@ class Terrain:
         m = self.zone_mask(zone)
         return float(np.maximum(self.original[m] - self.height[m], 0.0).sum() * self.cell_area)
 
-    def loose_thickness(self) -> np.ndarray:
-        """Thickness of loose soil above the hard floor per cell (n, n) [m]."""
-        return np.maximum(self.height - self.floor, 0.0)
-
     def rebase(self) -> None:
         """Make the current surface the reference ``original`` (the soil model does this once after settling a
         freshly generated terrain to the angle of repose)."""
