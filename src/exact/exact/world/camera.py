@@ -30,7 +30,7 @@ from exact.machine.kinematics import mount_transform, rotation_rpy
 from exact.machine.params import ExcavatorParams, MountPose
 from exact.world.geometry import Solid
 from exact.world.scene import arm_solids, cone_solid
-from exact.world.terrain import Terrain
+from exact.world.terrain import Terrain, bilinear_cells
 
 
 @dataclass(frozen=True)
@@ -265,19 +265,7 @@ class Camera:
         fx = gx0 + d[:, None] * ((fwd[0] + lat * left[0]) / terrain.cell)[None, :]
         fy = gy0 + d[:, None] * ((fwd[1] + lat * left[1]) / terrain.cell)[None, :]
         outside = (fx < -0.5) | (fx > n - 0.5) | (fy < -0.5) | (fy > n - 0.5)
-        np.clip(fx, 0.0, n - 1.0, out=fx)
-        np.clip(fy, 0.0, n - 1.0, out=fy)
-        ix = np.minimum(fx.astype(np.int32), n - 2)
-        iy = np.minimum(fy.astype(np.int32), n - 2)
-        tx = fx - ix
-        ty = fy - iy
-        i = iy * n + ix
-        flat_h = terrain.height.ravel()
-        h0 = flat_h[i]
-        h0 += (flat_h[i + 1] - h0) * tx
-        h1 = flat_h[i + n]
-        h1 += (flat_h[i + n + 1] - h1) * tx
-        h0 += (h1 - h0) * ty
+        h0, i, tx, ty = bilinear_cells(terrain.height, fx, fy)
         v = self.level_cy - f * (h0 - cam[2]) / d[:, None]
         cm = np.minimum.accumulate(v, axis=0)
         top = np.clip(np.ceil(cm - 0.5), 0, hl).astype(np.int32)

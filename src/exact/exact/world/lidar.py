@@ -23,7 +23,7 @@ from exact.machine.kinematics import mount_transform
 from exact.machine.params import ExcavatorParams, MountPose
 from exact.world.geometry import Solid, ray_solid_distance
 from exact.world.scene import arm_solids, cone_solid
-from exact.world.terrain import Terrain
+from exact.world.terrain import Terrain, bilinear_cells
 
 
 @dataclass(frozen=True)
@@ -175,19 +175,7 @@ class Lidar:
         gx = (origin[0] - terrain.x[0]) / cell + rho[:, None] * (np.cos(world_az) / cell)[None, :]
         gy = (origin[1] - terrain.y[0]) / cell + rho[:, None] * (np.sin(world_az) / cell)[None, :]
         outside = (gx < 0) | (gx > n - 1) | (gy < 0) | (gy > n - 1)
-        np.clip(gx, 0.0, n - 1.0, out=gx)
-        np.clip(gy, 0.0, n - 1.0, out=gy)
-        ix = np.minimum(gx.astype(np.int32), n - 2)
-        iy = np.minimum(gy.astype(np.int32), n - 2)
-        tx = gx - ix
-        ty = gy - iy
-        i = iy * n + ix
-        flat = terrain.height.ravel()
-        h = flat[i]
-        h += (flat[i + 1] - h) * tx
-        h1 = flat[i + n]
-        h1 += (flat[i + n + 1] - h1) * tx
-        h += (h1 - h) * ty
+        h = bilinear_cells(terrain.height, gx, gy)[0]
         tan_e = (h - zs) / rho[:, None]  # (K, A) tangent of the terrain's elevation angle
         tan_e[outside] = -1e3
         np.clip(tan_e, -1e3, 1e3, out=tan_e)

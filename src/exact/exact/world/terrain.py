@@ -99,6 +99,32 @@ def _waves(rng: np.random.Generator, x: np.ndarray, y: np.ndarray, amplitude: fl
     return out * (amplitude / math.sqrt(2.0 * n))
 
 
+def bilinear_cells(grid: np.ndarray, gx: np.ndarray, gy: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Bilinear values of the square grid ``grid`` (n, n) at continuous cell coordinates (the renderers' sampler).
+
+    ``gx`` (column) and ``gy`` (row) are float arrays of one shape, in cells from the centre of cell 0; they are
+    clipped into [0, n - 1] in place (no copies on the hot path). Returns (values, i, tx, ty): the interpolated
+    values, the flat index ``iy * n + ix`` of each sample's lower cell and the fractions towards the next column
+    and row (the nearest cell is ``i + (tx > 0.5) + n * (ty > 0.5)``).
+    """
+    n = grid.shape[0]
+    np.clip(gx, 0.0, n - 1.0, out=gx)
+    np.clip(gy, 0.0, n - 1.0, out=gy)
+    ix = np.minimum(gx.astype(np.int32), n - 2)
+    iy = np.minimum(gy.astype(np.int32), n - 2)
+    tx = gx - ix
+    ty = gy - iy
+    i = iy * n + ix
+    flat = grid.ravel()
+    h = flat[i]
+    h += (flat[i + 1] - h) * tx
+    h1 = flat[i + n]
+    h1 += (flat[i + n + 1] - h1) * tx
+    h += (h1 - h) * ty
+    return h, i, tx, ty
+
+
 class Terrain:
     """Height grid of the work site (see the module docstring for layout and layers)."""
 
