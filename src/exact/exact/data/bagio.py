@@ -330,11 +330,16 @@ def bag_paths(paths: str | Path | Iterable[str | Path]) -> list[Path]:
     return out
 
 
-def _open(path: Path) -> Reader:
+def open_reader(path: Path) -> Reader:
+    """An opened rosbags ``Reader`` of the bag folder ``path`` (the caller closes it); BagError saying what is wrong.
+
+    The one place a bag is opened for reading (``exact.io.rawbag`` streams raw messages through it too).
+    """
     if not path.exists():
         raise BagError(path, 'no such bag')
     if not (path / 'metadata.yaml').is_file():
-        raise BagError(path, 'not a rosbag2 bag: metadata.yaml is missing')
+        raise BagError(path, 'not a finished rosbag2 bag: metadata.yaml is missing (an unfinished recording? '
+                             'see python -m exact.io.recording)')
     reader = Reader(path)
     try:
         reader.open()
@@ -373,7 +378,7 @@ def bag_topics(path: str | Path) -> dict[str, tuple[str, int]]:
     progress bars: loaders decide from the messages they read.
     """
     path = Path(path)
-    reader = _open(path)
+    reader = open_reader(path)
     try:
         out: dict[str, tuple[str, int]] = {}
         for c in _file_connections(reader):
@@ -393,7 +398,7 @@ def iter_messages(path: str | Path, topics: Iterable[str] | None = None,
     Every message the storage files hold is read, whatever ``metadata.yaml`` claims (see ``bag_topics``).
     """
     path = Path(path)
-    reader = _open(path)
+    reader = open_reader(path)
     try:
         try:
             file_conns = _file_connections(reader)

@@ -12,9 +12,7 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
-from rosbags.rosbag2 import Reader
-
-from exact.data.bagio import BagError
+from exact.data.bagio import BagError, open_reader
 from exact.data.msgdefs import typestore
 
 TIMINGS = ('log', 'stamp')
@@ -50,22 +48,10 @@ def header_stamp_ns(data: bytes | memoryview, where: str = 'message') -> int:
     return sec * 1_000_000_000 + nanosec
 
 
-def _open(path: Path) -> Reader:
-    if not (path / 'metadata.yaml').is_file():
-        raise BagError(path, 'not a finished rosbag2 bag (no metadata.yaml; an unfinished recording? '
-                             'see python -m exact.io.recording)')
-    reader = Reader(path)
-    try:
-        reader.open()
-    except Exception as exc:  # rosbags raises several types for damaged files
-        raise BagError(path, f'cannot open (corrupt or truncated?): {exc}') from exc
-    return reader
-
-
 def bag_types(path: str | Path) -> dict[str, str]:
     """topic -> message type of a bag."""
     path = Path(path)
-    reader = _open(path)
+    reader = open_reader(path)
     try:
         return {c.topic: c.msgtype for c in reader.connections}
     finally:
@@ -75,7 +61,7 @@ def bag_types(path: str | Path) -> dict[str, str]:
 def iter_raw(path: str | Path, topics: Iterable[str] | None = None) -> Iterator[RawMessage]:
     """The messages of ``topics`` (None: all) in log-time order, as stored (streamed, nothing kept)."""
     path = Path(path)
-    reader = _open(path)
+    reader = open_reader(path)
     try:
         wanted = None if topics is None else set(topics)
         conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
@@ -114,7 +100,7 @@ class Playback:
         if timing not in TIMINGS:
             raise ValueError(f'timing: {timing!r} is not one of {list(TIMINGS)}')
         self.timing = timing
-        reader = _open(self.path)
+        reader = open_reader(self.path)
         try:
             conns = list(reader.connections)
         finally:
