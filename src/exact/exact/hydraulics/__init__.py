@@ -6,8 +6,9 @@ and the simulated-excavator ROS node. Joint arrays are always ordered (swing, bo
 
 A model (``ValveModel``) is the paper's linear valve line (Eq. 1, ``exact.hydraulics.base``, with its
 velocity unit an explicit option) followed by a chain of small physical effects, each with named, bounded
-parameters (``exact.hydraulics.effects``): delay, spool lag, slew limit, dead zone, saturation, direction
-asymmetry, payload, joint-angle geometry, flow sharing between joints on one pump, and sensor noise. Models
+parameters (``exact.hydraulics.effects``: ``effects.base`` the Effect class and its registry, ``effects.builtin``
+the shipped effects): delay, spool lag, slew limit, dead zone, saturation, direction asymmetry, payload,
+joint-angle geometry, flow sharing between joints on one pump, and sensor noise. Models
 are YAML files (format: ``exact.hydraulics.io``); two plants ship in ``params/plants/``: ``paper_linear``
 (Eq. 1 only) and ``realistic`` (the default).
 
@@ -67,8 +68,8 @@ one global value (YAML key ``params``). Do not override ``__init__``.
 """
 
 from exact.hydraulics.base import PAPER_COEFFS, UNITS, BaseOptions, LinearBase, paper_base
-from exact.hydraulics.effect import EFFECTS, FULL, Effect, NoOptions, Param, register_effect
-from exact.hydraulics.effects import (
+from exact.hydraulics.effects.base import EFFECTS, FULL, Effect, NoOptions, Param, register_effect
+from exact.hydraulics.effects.builtin import (
     Asymmetry,
     DeadZone,
     Delay,

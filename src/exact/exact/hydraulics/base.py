@@ -42,7 +42,7 @@ import numpy as np
 
 from exact.config import ConfigError
 from exact.constants import CONTROL_PERIOD_S, JOINT_NAMES, NEUTRAL
-from exact.hydraulics.effect import Effect, Param
+from exact.hydraulics.effects.base import Effect, Param
 
 #: Units the base line may be written in.
 UNITS: tuple[str, ...] = ('rad_per_step', 'rad_per_s')

@@ -40,7 +40,7 @@ from typing import Any
 from exact.config import ConfigError, read_yaml, write_yaml
 from exact.constants import CONTROL_PERIOD_S
 from exact.hydraulics.base import LinearBase
-from exact.hydraulics.effect import EFFECTS, Effect
+from exact.hydraulics.effects.base import EFFECTS, Effect
 from exact.hydraulics.model import ValveModel
 
 _TOP_KEYS = ('name', 'description', 'dt', 'payload_unit', 'base', 'effects')

@@ -31,7 +31,7 @@ import numpy as np
 from exact.config import ConfigError
 from exact.constants import CONTROL_PERIOD_S, JOINT_NAMES, NEUTRAL, VALVE_MAX, VALVE_MIN
 from exact.hydraulics.base import LinearBase
-from exact.hydraulics.effect import Effect, Param
+from exact.hydraulics.effects.base import Effect, Param
 
 #: Units the payload may be given in (documentation of the payload effect's k; the model only passes it on).
 PAYLOAD_UNITS: tuple[str, ...] = ('m3', 'kg')

@@ -41,7 +41,7 @@ import numpy as np
 
 from exact.constants import JOINT_NAMES
 from exact.hydraulics import EFFECTS, Effect
-from exact.hydraulics.effect import default_name
+from exact.hydraulics.effects.base import default_name
 
 #: A start grid: list of points, each {parameter: (4,) values per joint} (values for joints the effect does
 #: not act on are ignored).

@@ -31,7 +31,7 @@ from typing import Any
 from exact.config import ConfigError
 from exact.constants import JOINT_NAMES
 from exact.hydraulics import EFFECTS, Effect, ValveModel, load_plant, paper_base, resolve_plugin
-from exact.hydraulics.effect import default_name
+from exact.hydraulics.effects.base import default_name
 from exact.hydraulics.io import plant_path
 
 _TERM = re.compile(r'^(?P<name>[^@()]+?)\s*(?:@\s*(?P<joints>[A-Za-z_,\s]+?))?\s*(?:\((?P<settings>[^()]*)\))?$')

@@ -31,7 +31,7 @@ from typing import ClassVar
 import numpy as np
 from scipy.signal import lfilter
 
-from exact.hydraulics.effect import FULL, Effect, Param, register_effect
+from exact.hydraulics.effects.base import FULL, Effect, Param, register_effect
 
 _J = np.arange(4)
 
