@@ -4,7 +4,7 @@
 # Every parameter of the node is listed here (a test checks it); all are read-only; units in brackets.
 sim_excavator:
   ros__parameters:
-    valve_model: paper_linear         # params/plants name (paper_linear = ExACT Eq. 1, realistic) or a fitted YAML
+    valve_model: realistic            # params/plants name (realistic; paper_linear = ExACT Eq. 1 only) or a fitted YAML
     command_source: valve_topic       # valve_topic (/excavator/valve_cmd) | can (valve frames) | joint_target
     lockstep: false                   # true: one step per received command (deterministic); false: 10 Hz timer
     command_timeout_s: 0.5            # [s] a command older than this -> neutral; 0 = hold until the next

@@ -141,8 +141,9 @@ def test_recorder_records_a_live_graph_that_load_episode_reads(tmp_path):
     out_bag = tmp_path / 'live' / 'episode_000'
     with RosContext() as ros:
         sim = SimExcavator(context=ros.context, cli_args=cli, parameter_overrides=[
-            Parameter('sensors', value='render'), Parameter('resolution', value=[48, 64]),
-            Parameter('lidar_beams', value=[8, 64]), Parameter('lidar_every', value=5)])
+            Parameter('valve_model', value='paper_linear'), Parameter('sensors', value='render'),
+            Parameter('resolution', value=[48, 64]), Parameter('lidar_beams', value=[8, 64]),
+            Parameter('lidar_every', value=5)])  # Eq. 1: no encoder noise, the swing moves monotonically
         rec = Recorder(context=ros.context, cli_args=cli,
                        parameter_overrides=[Parameter('output', value=str(out_bag))])
         for n in (sim, rec):

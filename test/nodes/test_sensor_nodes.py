@@ -261,8 +261,8 @@ def test_cropper_rebuilds_the_simulators_own_maps_from_its_lidar_frame_points():
                    '-r', f'{schema.ELEVATION_DUMP}:={crop_ns}{schema.ELEVATION_DUMP}']
     with RosContext() as ros:
         sim = SimExcavator(context=ros.context, cli_args=['--ros-args', *sim_remaps], parameter_overrides=[
-            Parameter(k, value=v) for k, v in dict(lockstep=True, sensors='render', resolution=[60, 80],
-                                                   lidar_beams=[24, 256], sensor_qos='reliable',
+            Parameter(k, value=v) for k, v in dict(valve_model='paper_linear', lockstep=True, sensors='render',
+                                                   resolution=[60, 80], lidar_beams=[24, 256], sensor_qos='reliable',
                                                    wait_for_subscribers=2).items()])
         crop = emc.ElevationMapCropper(context=ros.context, cli_args=['--ros-args', *crop_remaps],
                                        parameter_overrides=[Parameter('image_height', value=60),

@@ -42,9 +42,11 @@ def eq1_increment(values, coeffs=PAPER_COEFFS) -> np.ndarray:
 
 
 class SimRig:
-    """A SimExcavator node under its own namespace and a test node subscribed to its outputs."""
+    """A SimExcavator node under its own namespace and a test node subscribed to its outputs (Eq. 1 plant unless
+    ``valve_model`` is given: the node's default is the realistic plant)."""
 
     def __init__(self, **params) -> None:
+        params = {'valve_model': 'paper_linear', **params}
         self.ns = f'/sim{uuid.uuid4().hex[:10]}'
         remaps = [a for t in schema.TOPICS for a in ('-r', f'{t}:={self.ns}{t}')]
         self.ros = RosContext()

@@ -83,6 +83,7 @@ from exact.hydraulics.effects.builtin import (
 )
 from exact.hydraulics.fit import FitData, FitResult, SweepResult, fit_linear, fit_params, residuals, rmse, sweep_param
 from exact.hydraulics.io import (
+    DEFAULT_PLANT,
     effect_from_dict,
     load_model,
     load_plant,
@@ -95,7 +96,7 @@ from exact.hydraulics.io import (
 from exact.hydraulics.model import PAYLOAD_UNITS, ValveModel
 
 __all__ = [
-    'EFFECTS', 'FULL', 'PAPER_COEFFS', 'PAYLOAD_UNITS', 'UNITS',
+    'DEFAULT_PLANT', 'EFFECTS', 'FULL', 'PAPER_COEFFS', 'PAYLOAD_UNITS', 'UNITS',
     'Asymmetry', 'BaseOptions', 'DeadZone', 'Delay', 'Effect', 'FitData', 'FitResult', 'FlowSharing', 'Geometry',
     'LinearBase', 'NoOptions', 'Param', 'Payload', 'Saturation', 'SensorNoise', 'SlewLimit', 'SpoolLag',
     'SweepResult', 'ValveModel',

@@ -47,6 +47,8 @@ _TOP_KEYS = ('name', 'description', 'dt', 'payload_unit', 'base', 'effects')
 _BASE_KEYS = ('unit', 'step_s', 'neutral_hold', 'joints')
 _EFFECT_KEYS = ('type', 'plugin', 'name', 'options', 'params', 'joints')
 _FILE_MODULES: dict[str, Any] = {}
+#: The plant a simulator uses unless told otherwise (``load_plant()``, ``SimConfig``, the sim_excavator node).
+DEFAULT_PLANT = 'realistic'
 
 
 def resolve_plugin(spec: str, where: str = 'plugin',
@@ -198,6 +200,6 @@ def plant_path(name: str) -> Path:
     return p
 
 
-def load_plant(name: str = 'realistic') -> ValveModel:
+def load_plant(name: str = DEFAULT_PLANT) -> ValveModel:
     """Load a shipped plant by name (default: the realistic plant) or a model YAML by path."""
     return load_model(plant_path(name))

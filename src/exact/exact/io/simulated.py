@@ -19,6 +19,7 @@ import numpy as np
 
 from exact.constants import JOINT_NAMES, NEUTRAL, VALVE_MAX, VALVE_MIN
 from exact.control.servo import JointTracker, ValveMap
+from exact.hydraulics import DEFAULT_PLANT
 from exact.io.rawbag import RawMessage
 from exact.io.replay import DEFAULT_TOPICS, ReplaySensors
 from exact.sim.excavator import SimConfig, StepInfo, VirtualExcavator
@@ -32,8 +33,8 @@ class SimMachineConfig:
     """Configuration of :class:`SimulatedMachine`.
 
     Attributes:
-        valve_model: valve model: a plant name in ``params/plants`` ('paper_linear': ExACT Eq. 1) or a valve-model
-            YAML file (e.g. one the workbench fitted).
+        valve_model: valve model: a plant name in ``params/plants`` ('realistic', the default of every simulator
+            here; 'paper_linear': ExACT Eq. 1 only) or a valve-model YAML file (e.g. one the workbench fitted).
         command: 'valve' (commands are valve counts) or 'joint_target' (joint positions [rad], tracked).
         command_timeout_s: a command older than this since it was submitted gives neutral valves [s]; 0: held
             until the next one.
@@ -52,7 +53,7 @@ class SimMachineConfig:
         seed: seed of the sensor noise.
     """
 
-    valve_model: str = 'paper_linear'
+    valve_model: str = DEFAULT_PLANT
     command: str = 'valve'
     command_timeout_s: float = 0.5
     initial_joints: tuple[float, ...] = ()

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from exact.constants import CONTROL_PERIOD_S, NEUTRAL, VALVE_MAX, VALVE_MIN
-from exact.hydraulics import ValveModel, load_model, load_plant
+from exact.hydraulics import DEFAULT_PLANT, ValveModel, load_model, load_plant
 from exact.machine import kinematics
 from exact.machine.params import ExcavatorParams, load_excavator
 from exact.world.worksite import (
@@ -45,7 +45,7 @@ class SimConfig:
             coarser elevation maps but faster simulation (tests, quick data).
     """
 
-    plant: str = 'realistic'
+    plant: str = DEFAULT_PLANT
     machine: str | None = None
     worksite: str | None = None
     sensors: str | None = None

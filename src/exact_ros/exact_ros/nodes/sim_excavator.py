@@ -4,7 +4,8 @@ Commands (``command_source``): ``valve_topic`` (ValveCommand on /excavator/valve
 the autonomy PC decoded with ``exact.bridge.ValveCodec`` on the python-can bus ``can_interface:can_channel``, e.g.
 what can_bridge sends; other frames are counted by the codec and ignored) or ``joint_target`` (JointState on
 /excavator/joint_target, tracked by ``exact.control.servo.JointTracker``). The valves act through the valve model
-``valve_model`` (a plant name or a fitted YAML); a command older than ``command_timeout_s`` gives neutral.
+``valve_model`` (a plant name, default 'realistic' as every simulator here, or a fitted YAML); a command older
+than ``command_timeout_s`` gives neutral.
 
 Stepping: real-time (default): a timer every control period (0.1 s) applies the held command for one period and
 publishes the new state (the first tick publishes the initial state). ``lockstep``: every received command applies
@@ -45,7 +46,6 @@ from exact.bridge import STATE_DISARMED, Heartbeat, ValveCodec, ValveFrame
 from exact.bridge.rc import SimulatedRC
 from exact.data import schema
 from exact.data.bagio import BagError
-from exact.io.replay import DEFAULT_TOPICS
 from exact.io.simulated import SimMachineConfig, SimulatedMachine
 from exact_msgs.msg import ValveCommand
 from exact_ros.convert import (
@@ -65,22 +65,24 @@ RC_MODES = ('off', 'hold', 'on_ready')
 QOS_NAMES = ('best_effort', 'reliable')
 _D = SimMachineConfig()
 _MAX_RX_PER_POLL = 256
-#: (name, default, description with units, dynamic typing: the default is an empty list). All read-only.
+#: (name, default, description with units, dynamic typing: the default is an empty list). All read-only; the
+#: defaults of the simulated machine are SimMachineConfig's (exact.io.simulated), the others live here only.
 PARAMETERS: tuple[tuple[str, object, str, bool], ...] = (
-    ('valve_model', _D.valve_model, "valve model: plant name in params/plants ('paper_linear', 'realistic') or YAML",
-     False),
+    ('valve_model', _D.valve_model, "valve model: plant name in params/plants ('realistic', 'paper_linear' = Eq. 1) "
+                                    'or YAML', False),
     ('command_source', 'valve_topic', "'valve_topic' (/excavator/valve_cmd), 'can' (valve frames on the bus) or "
                                       "'joint_target' (/excavator/joint_target, tracked)", False),
     ('lockstep', False, 'step once per received command (deterministic) instead of a 10 Hz timer', False),
     ('command_timeout_s', _D.command_timeout_s, 'commands older than this since receipt -> neutral; 0 = hold [s]',
      False),
-    ('initial_joints', [], 'start joints swing, boom, stick, bucket [rad]; [] = replay bag first state / rest pose',
-     True),
+    ('initial_joints', list(_D.initial_joints), 'start joints swing, boom, stick, bucket [rad]; [] = replay bag '
+                                                'first state / rest pose', True),
     ('sensors', _D.sensors, "'none', 'render' (virtual camera, LiDAR, elevation) or 'replay' (replay_bag)", False),
-    ('replay_bag', '', 'recorded episode whose sensor frames are replayed (sensors: replay)', False),
-    ('replay_topics', list(DEFAULT_TOPICS), 'topics replayed from replay_bag', False),
+    ('replay_bag', _D.replay_bag, 'recorded episode whose sensor frames are replayed (sensors: replay)', False),
+    ('replay_topics', list(_D.replay_topics), 'topics replayed from replay_bag', False),
     ('resolution', list(_D.resolution), 'rendered camera and elevation images: height, width [px]', False),
-    ('lidar_beams', [], 'rendered LiDAR channels, azimuth samples; [] = params/machine/sensors.yaml', True),
+    ('lidar_beams', list(_D.lidar_beams), 'rendered LiDAR channels, azimuth samples; [] = params/machine/sensors.yaml',
+     True),
     ('lidar_every', _D.lidar_every, 'rendered /lidar/points every this many steps; 0 = never [steps]', False),
     ('publish_elevation', _D.elevation, 'render /elevation/dig and /elevation/dump (false: leave to the cropper)',
      False),
