@@ -37,7 +37,7 @@ from exact.bridge.rc import SimulatedRC
 from exact.constants import NEUTRAL
 from exact_msgs.msg import BridgeStatus, ValveCommand
 from exact_ros.convert import valve_msg
-from exact_ros.nodes.can_bridge import PARAMETERS, CanBridge, check_parameters
+from exact_ros.nodes.can_bridge import CanBridge, check_parameters
 from rosutil import ROOT, RosContext, start_node
 
 SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
@@ -376,9 +376,7 @@ def test_parameters_may_only_narrow_the_commissioned_limits_and_are_read_only(ma
 def test_params_file_lists_every_parameter_and_configures(make_rig):
     path = ROOT / 'params' / 'ros' / 'can_bridge.yaml'
     params = yaml.safe_load(path.read_text())['can_bridge']['ros__parameters']
-    assert set(params) == {name for name, *_ in PARAMETERS}
-    assert {name: default for name, default, _ in PARAMETERS if name not in ('can_interface',)} == \
-        {k: v for k, v in params.items() if k != 'can_interface'}  # value by value: one source for each default
+    # its values are the declared defaults but can_interface (socketcan): test_params_files.py
     commissioned = SafetyConfig(require_consent=True)  # params/can/safety_limits.yaml = the core's defaults
     assert check_parameters(params, load_limits()) == commissioned
     r = make_rig(cli_args=['--ros-args', '--params-file', str(path)], can_interface='virtual')

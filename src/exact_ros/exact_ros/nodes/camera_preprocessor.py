@@ -21,14 +21,15 @@ from exact_ros.node_main import run_node
 
 INPUT_TYPES = ('auto', 'compressed', 'raw')
 QOS_NAMES = ('best_effort', 'reliable')
+_D = ImagePreprocess()
 #: (name, default, description with units). All read-only: they shape the topics.
 PARAMETERS: tuple[tuple[str, object, str], ...] = (
     ('input_topic', schema.CAMERA_FRONT, 'camera input topic'),
     ('input_type', 'auto', "'compressed' (CompressedImage), 'raw' (Image) or 'auto' (compressed if the topic ends "
                            "in /compressed)"),
     ('output_topic', '/camera/front/preprocessed', 'output topic, sensor_msgs/Image rgb8'),
-    ('height', 480, 'output height (the policy config image_height) [px]'),
-    ('width', 640, 'output width (the policy config image_width) [px]'),
+    ('height', _D.height, 'output height (the policy config image_height) [px]'),
+    ('width', _D.width, 'output width (the policy config image_width) [px]'),
     ('sensor_qos', 'best_effort', "'best_effort' (qos_profile_sensor_data) or 'reliable' (depth 10), in and out"),
 )
 

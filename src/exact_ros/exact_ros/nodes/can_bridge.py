@@ -44,7 +44,7 @@ from exact.bridge.canlog import LOG_SUFFIXES
 from exact.bridge.limits import SafetyLimits, load_limits, narrow
 from exact_msgs.msg import BridgeStatus, ValveCommand
 from exact_ros.convert import bridge_diagnostics, bridge_status_msg, from_time, valve_msg, valve_values
-from exact_ros.node_main import shutdown_race
+from exact_ros.node_main import autostart, shutdown_race
 
 SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
 #: (name, default, description with units). All read-only. Safety values: 0 / [] = the commissioned limit.
@@ -65,12 +65,15 @@ PARAMETERS: tuple[tuple[str, object, str], ...] = (
     ('log_file', '', "bus log: .log (candump), .blf or .asc; '' = off"),
     ('status_rate_hz', 10.0, '~/status, /diagnostics and BridgeHeartbeat frame rate (0, 100] [Hz]'),
     ('auto_arm', False, 'arm on activate once the RC enable is held (can_interface virtual only)'),
-    ('autostart', True, 'main(): configure and activate at start (false: leave it to a lifecycle manager)'),
+    ('autostart', True, 'main() and container: configure and activate at start (false: leave it to a lifecycle '
+                        'manager; node_main.autostart)'),
     ('command_topic', '/excavator/valve_cmd', 'ValveCommand input (reliable, depth 10)'),
     ('rc_topic', '/rc/valve_cmd', 'decoded remote-control frames, ValveCommand output'),
 )
-_UNSET = {'envelope_min': [], 'envelope_max': [], 'slew_rate': [], 'watchdog_timeout_s': 0.0,
-          'max_stamp_age_s': 0.0, 'max_future_s': -1.0, 'rc_timeout_s': 0.0, 'takeover_threshold': 0}
+#: The narrowing safety parameters and their "unset" value (= their default: the commissioned limit).
+_UNSET = {name: default for name, default, _ in PARAMETERS if name in (
+    'envelope_min', 'envelope_max', 'slew_rate', 'watchdog_timeout_s', 'max_stamp_age_s', 'max_future_s',
+    'rc_timeout_s', 'takeover_threshold')}
 _RX_QUEUE = 1024  # frames of our ids waiting for the control tick (oldest dropped, counted)
 _MAX_RX_PER_TICK = 64  # frames handled per control tick (the RC sends 2 per 20 ms)
 
@@ -339,9 +342,7 @@ def main(args=None) -> int:
         return 1
     rc = 0
     try:
-        if node.get_parameter('autostart').value and (node.trigger_configure() != SUCCESS
-                                                      or node.trigger_activate() != SUCCESS):
-            node.get_logger().error('autostart: configure/activate failed')
+        if not autostart(node):
             rc = 1
         else:
             rclpy.spin(node)

@@ -4,9 +4,10 @@
         --ros-args --params-file params/ros/sim_excavator.yaml --params-file params/ros/can_bridge.yaml
 
 Each ``--node`` is ``module:Class`` of an rclpy Node; parameters come from the ROS arguments (params files are
-keyed by node name). Lifecycle nodes with an ``autostart`` parameter are configured and activated. python-can's
-virtual bus only links the threads of one process, which is why the simulated excavator and the CAN bridge run
-together here off the machine (on the machine they talk over socketcan and run as separate processes).
+keyed by node name). Lifecycle nodes whose ``autostart`` parameter is true are configured and activated
+(``exact_ros.node_main.autostart``). python-can's virtual bus only links the threads of one process, which is why
+the simulated excavator and the CAN bridge run together here off the machine (on the machine they talk over
+socketcan and run as separate processes).
 """
 
 from __future__ import annotations
@@ -17,9 +18,8 @@ import sys
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 
-from exact_ros.node_main import shutdown_race
+from exact_ros.node_main import autostart, shutdown_race
 
 
 def load_class(spec: str):
@@ -46,12 +46,8 @@ def main(args=None) -> int:
             node = cls()
             nodes.append(node)
             executor.add_node(node)
-            if isinstance(node, LifecycleNode) and node.has_parameter('autostart') and \
-                    node.get_parameter('autostart').value:
-                if (node.trigger_configure() != TransitionCallbackReturn.SUCCESS
-                        or node.trigger_activate() != TransitionCallbackReturn.SUCCESS):
-                    node.get_logger().error('autostart: configure/activate failed')
-                    rc = 1
+            if not autostart(node):
+                rc = 1
         if rc == 0:
             executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
