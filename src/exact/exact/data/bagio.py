@@ -17,6 +17,7 @@ it is dropped (the first kept) and counted (:class:`TimelineReport`, ``Series.ti
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import shutil
 from collections.abc import Iterable, Iterator, Sequence
@@ -391,11 +392,14 @@ def bag_topics(path: str | Path) -> dict[str, tuple[str, int]]:
         reader.close()
 
 
-def iter_messages(path: str | Path, topics: Iterable[str] | None = None,
-                  require: Iterable[str] = ()) -> Iterator[BagMessage]:
-    """Iterate the messages of one bag in log-time order, deserialised; ``require`` topics must be present.
+def stored_messages(path: str | Path, topics: Iterable[str] | None = None,
+                    require: Iterable[str] = ()) -> Iterator[tuple[Any, int, bytes]]:
+    """(connection, log time [ns], CDR bytes) of the stored messages of ``topics`` (None: all), in log-time order.
 
-    Every message the storage files hold is read, whatever ``metadata.yaml`` claims (see ``bag_topics``).
+    The one read loop of the bags (deserialised by :func:`iter_messages`, raw by ``exact.io.rawbag.iter_raw``):
+    every message the storage files hold, whatever ``metadata.yaml`` claims (see ``bag_topics``); ``require``
+    topics must be present. A read failure is a BagError naming the bag and the topic being read. Use it in a
+    ``with contextlib.closing(...)`` (or exhaust it) so the bag is closed when the caller stops early.
     """
     path = Path(path)
     reader = open_reader(path)
@@ -417,18 +421,28 @@ def iter_messages(path: str | Path, topics: Iterable[str] | None = None,
         try:
             for conn, log_time, raw in reader.messages(connections=conns):
                 current = conn.topic
-                try:
-                    msg = deserialize(raw, conn.msgtype)
-                except Exception as exc:
-                    raise BagError(path, f'corrupt message at log time {log_time} ns: {exc}', conn.topic) from exc
-                stamp = stamp_seconds(msg) if hasattr(msg, 'header') else log_time * 1e-9
-                yield BagMessage(conn.topic, conn.msgtype, log_time, stamp, msg, raw)
-        except BagError:
-            raise
+                yield conn, log_time, raw
         except Exception as exc:
             raise BagError(path, f'cannot read (corrupt or truncated?): {type(exc).__name__}: {exc}', current) from exc
     finally:
         reader.close()
+
+
+def iter_messages(path: str | Path, topics: Iterable[str] | None = None,
+                  require: Iterable[str] = ()) -> Iterator[BagMessage]:
+    """Iterate the messages of one bag in log-time order, deserialised; ``require`` topics must be present.
+
+    Every message the storage files hold is read, whatever ``metadata.yaml`` claims (see ``bag_topics``).
+    """
+    path = Path(path)
+    with contextlib.closing(stored_messages(path, topics, require)) as stored:
+        for conn, log_time, raw in stored:
+            try:
+                msg = deserialize(raw, conn.msgtype)
+            except Exception as exc:
+                raise BagError(path, f'corrupt message at log time {log_time} ns: {exc}', conn.topic) from exc
+            stamp = stamp_seconds(msg) if hasattr(msg, 'header') else log_time * 1e-9
+            yield BagMessage(conn.topic, conn.msgtype, log_time, stamp, msg, raw)
 
 
 @dataclasses.dataclass

@@ -7,12 +7,13 @@ stamp (int32 sec, uint32 nanosec) follows the 4-byte CDR encapsulation header. T
 
 from __future__ import annotations
 
+import contextlib
 import struct
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
-from exact.data.bagio import BagError, open_reader
+from exact.data.bagio import BagError, bag_topics, stored_messages
 from exact.data.msgdefs import typestore
 
 TIMINGS = ('log', 'stamp')
@@ -49,37 +50,24 @@ def header_stamp_ns(data: bytes | memoryview, where: str = 'message') -> int:
 
 
 def bag_types(path: str | Path) -> dict[str, str]:
-    """topic -> message type of a bag."""
-    path = Path(path)
-    reader = open_reader(path)
-    try:
-        return {c.topic: c.msgtype for c in reader.connections}
-    finally:
-        reader.close()
+    """topic -> message type of a bag (as its storage files record them: ``exact.data.bagio.bag_topics``)."""
+    return {topic: msgtype for topic, (msgtype, _) in bag_topics(path).items()}
 
 
 def iter_raw(path: str | Path, topics: Iterable[str] | None = None) -> Iterator[RawMessage]:
     """The messages of ``topics`` (None: all) in log-time order, as stored (streamed, nothing kept)."""
     path = Path(path)
-    reader = open_reader(path)
-    try:
-        wanted = None if topics is None else set(topics)
-        conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
-        headed = {c.id: has_header(c.msgtype) for c in conns}
-        topic = None
-        try:
-            for conn, log_time, raw in reader.messages(connections=conns):
-                topic = conn.topic
-                stamp = header_stamp_ns(raw, f'{path} [{topic}] at {log_time} ns') if headed[conn.id] else None
-                yield RawMessage(conn.topic, conn.msgtype, int(log_time), stamp, bytes(raw))
-        except ValueError as exc:
-            raise BagError(path, str(exc), topic) from exc
-        except BagError:
-            raise
-        except Exception as exc:
-            raise BagError(path, f'cannot read (corrupt or truncated?): {type(exc).__name__}: {exc}', topic) from exc
-    finally:
-        reader.close()
+    headed: dict[str, bool] = {}
+    with contextlib.closing(stored_messages(path, topics)) as stored:
+        for conn, log_time, raw in stored:
+            if conn.msgtype not in headed:
+                headed[conn.msgtype] = has_header(conn.msgtype)
+            try:
+                stamp = header_stamp_ns(raw, f'{path} [{conn.topic}] at {log_time} ns') if headed[conn.msgtype] \
+                    else None
+            except ValueError as exc:
+                raise BagError(path, str(exc), conn.topic) from exc
+            yield RawMessage(conn.topic, conn.msgtype, int(log_time), stamp, bytes(raw))
 
 
 class Playback:
@@ -100,12 +88,8 @@ class Playback:
         if timing not in TIMINGS:
             raise ValueError(f'timing: {timing!r} is not one of {list(TIMINGS)}')
         self.timing = timing
-        reader = open_reader(self.path)
-        try:
-            conns = list(reader.connections)
-        finally:
-            reader.close()
-        types = {c.topic: c.msgtype for c in conns}
+        stored = bag_topics(self.path)
+        types = {t: msgtype for t, (msgtype, _) in stored.items()}
         topics = list(topics)
         missing = [t for t in topics if t not in types]
         if missing:
@@ -115,8 +99,8 @@ class Playback:
         for topic, msgtype in self.types.items():
             if msgtype not in typestore().fielddefs:
                 raise BagError(self.path, f'message type {msgtype} is unknown to the exact typestore', topic)
-        #: messages to play, from the bag's metadata
-        self.message_count = sum(c.msgcount for c in conns if c.topic in self.types)
+        #: messages to play, as the storage files count them
+        self.message_count = sum(stored[t][1] for t in self.types)
 
     def time_of(self, msg: RawMessage) -> int:
         """The message's time on the playback timeline [ns]."""
