@@ -36,7 +36,7 @@ from exact.hydraulics.io import plant_path
 
 _TERM = re.compile(r'^(?P<name>[^@()]+?)\s*(?:@\s*(?P<joints>[A-Za-z_,\s]+?))?\s*(?:\((?P<settings>[^()]*)\))?$')
 _STAGE_ORDER = {'command': 0, 'velocity': 1, 'measurement': 2}
-#: Physical order of the built-in effects inside their stage (effects.py); user effects go last in their stage.
+#: Physical order of the built-in effects inside their stage (hydraulics/effects/builtin.py); user effects last.
 CHAIN_ORDER = ('delay', 'lag', 'slew', 'dead_zone', 'saturation', 'asymmetry', 'payload', 'geometry',
                'flow_sharing', 'noise')
 
