@@ -15,6 +15,18 @@ import numpy as np
 STREAM_LABELS = {'camera': 'front camera', 'dig': 'dig-zone elevation', 'dump': 'dump-zone elevation'}
 
 
+def _save(fig, out: str | Path) -> Path:
+    """Lay out ``fig``, write it as a PNG at ``out`` (folders made) and close it."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=90)
+    plt.close(fig)
+    return out
+
+
 def contact_sheet(bag: str | Path, out: str | Path, n_frames: int = 8, title: str | None = None) -> Path:
     """Write a PNG grid: one row per image stream, ``n_frames`` evenly spaced steps per row."""
     import matplotlib
@@ -45,12 +57,7 @@ def contact_sheet(bag: str | Path, out: str | Path, n_frames: int = 8, title: st
             if c == 0:
                 ax.set_ylabel(STREAM_LABELS[s], fontsize=8)
     fig.suptitle(title or f'{Path(bag).name}: {len(ep)} steps', fontsize=10)
-    fig.tight_layout()
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=90)
-    plt.close(fig)
-    return out
+    return _save(fig, out)
 
 
 def _draw_site(ax, worksite: str | Path | None) -> None:
@@ -105,12 +112,7 @@ def trajectory_plot(bags: list[str | Path], out: str | Path, machine: str | Path
     if len(bags) <= 8:
         side.legend(fontsize=7)
     fig.suptitle(title or 'bucket trajectory')
-    fig.tight_layout()
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=90)
-    plt.close(fig)
-    return out
+    return _save(fig, out)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
