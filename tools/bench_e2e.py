@@ -42,9 +42,9 @@ def cpu_checkpoint(path: Path) -> Path:
     import torch
 
     from exact.constants import NEUTRAL
-    from exact.policy.act import build_act
     from exact.policy.checkpoint import save_checkpoint
     from exact.policy.config import load_policy_config
+    from exact.policy.model.act import build_act
     from exact.policy.normalize import Normalizer
 
     torch.manual_seed(0)

@@ -1,12 +1,12 @@
-"""Training-time augmentation: random image shifts and joint-input noise (exact.policy.augment)."""
+"""Training-time augmentation: random image shifts and joint-input noise (exact.policy.training.augment)."""
 
 from __future__ import annotations
 
 import pytest
 import torch
 
-from exact.policy.augment import random_shift, state_noise
 from exact.policy.config import PolicyConfig
+from exact.policy.training.augment import random_shift, state_noise
 
 torch.set_num_threads(1)
 

@@ -19,7 +19,7 @@ from rosbags.rosbag2 import Reader
 from test_train_dataset import T0, episode_signals, frame, tiny_config
 
 from exact.data import bagio, schema
-from exact.policy import dataset as D
+from exact.policy.training import dataset as D
 from exact.workbench.data import LoadOptions, load_bag
 
 torch.set_num_threads(1)
@@ -197,7 +197,7 @@ def test_workbench_counts_duplicates_through_the_same_check(tmp_path):
 
 
 def test_trainer_logs_and_records_action_topics_and_duplicates(tmp_path, capsys):
-    from exact.policy.train import train
+    from exact.policy.training.train import train
 
     data = tmp_path / 'bags'
     write_episode(data / 'episode_000', n=30, seed=0)

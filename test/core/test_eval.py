@@ -20,14 +20,14 @@ from exact.hydraulics import PAPER_COEFFS
 from exact.machine.params import load_excavator
 from exact.operators import criteria
 from exact.operators.tasks import ScriptedOperator
-from exact.policy.act import build_act
 from exact.policy.checkpoint import save_checkpoint
 from exact.policy.config import PolicyConfig
-from exact.policy.dataset import load_episode_arrays
-from exact.policy.eval_protocols import ClosedLoop, ClosedLoopConfig, offline_protocol
-from exact.policy.evaluate import EvalError, evaluate
+from exact.policy.eval.evaluate import EvalError, evaluate
+from exact.policy.eval.protocols import ClosedLoop, ClosedLoopConfig, offline_protocol
 from exact.policy.inference import PolicyRunner
+from exact.policy.model.act import build_act
 from exact.policy.normalize import Normalizer
+from exact.policy.training.dataset import load_episode_arrays
 
 torch.set_num_threads(1)
 

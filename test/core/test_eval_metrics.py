@@ -8,9 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from exact.policy import eval_metrics as em
-from exact.policy.ensemble import TemporalEnsembler
-from exact.policy.eval_execution import Execution, HorizonEnsembler, parse_execution
+from exact.policy.eval import metrics as em
+from exact.policy.execution import Execution, HorizonEnsembler, TemporalEnsembler, parse_execution
 
 T = np.arange(300) / em.SAMPLE_RATE_HZ  # 30 s at 10 Hz
 AMP = 250.0  # [counts]

@@ -7,10 +7,10 @@ import pytest
 import torch
 
 from exact.constants import NEUTRAL
-from exact.policy.act import build_act
 from exact.policy.checkpoint import save_checkpoint
 from exact.policy.config import PolicyConfig
 from exact.policy.inference import PolicyAverage, PolicyRunner
+from exact.policy.model.act import build_act
 from exact.policy.normalize import Normalizer
 
 torch.set_num_threads(1)

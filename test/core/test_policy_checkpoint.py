@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 import torch
 
-from exact.policy.act import build_act, build_optimizer
 from exact.policy.checkpoint import CheckpointError, load_checkpoint, save_checkpoint, source_revision
 from exact.policy.config import PolicyConfig
-from exact.policy.ensemble import TemporalEnsembler
+from exact.policy.execution import TemporalEnsembler
 from exact.policy.inference import PolicyRunner
+from exact.policy.model.act import build_act, build_optimizer
 from exact.policy.normalize import MIN_STD, Normalizer, images_to_tensor, prepare_image, stack_streams
 
 torch.set_num_threads(1)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from exact.policy.ensemble import TemporalEnsembler
+from exact.policy.execution import TemporalEnsembler
 
 
 def reference(chunks: np.ndarray, m: float) -> np.ndarray:
@@ -108,7 +108,7 @@ def test_ensembler_needs_no_torch():
     import subprocess
     import sys
 
-    code = ('import sys, exact.policy.ensemble, exact.policy.chunks; '
+    code = ('import sys, exact.policy.execution, exact.policy.training.chunks; '
             'assert "torch" not in sys.modules, "torch imported"')
     result = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, check=False)
     assert result.returncode == 0, result.stderr

@@ -13,12 +13,12 @@ from exact.config import ConfigError
 from exact.constants import NEUTRAL
 from exact.machine import kinematics
 from exact.machine.params import load_excavator
-from exact.policy.act import build_act
 from exact.policy.checkpoint import load_checkpoint, save_checkpoint
 from exact.policy.config import PolicyConfig
-from exact.policy.dataset import EpisodeArrays, EpisodeDataset
 from exact.policy.features import state_input
 from exact.policy.inference import PolicyRunner
+from exact.policy.model.act import build_act
+from exact.policy.training.dataset import EpisodeArrays, EpisodeDataset
 
 torch.set_num_threads(1)
 

@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 import torch
 
-from exact.policy.act import build_act, build_optimizer, count_parameters, kl_divergence, masked_l1
-from exact.policy.backbone import FrozenBatchNorm2d, ResNetBody, build_backbone, make_norm
 from exact.policy.config import PolicyConfig
-from exact.policy.position_encoding import SinePositionEmbedding2d, sinusoid_table_1d
-from exact.policy.transformer import build_cvae_encoder, build_transformer
+from exact.policy.model.act import build_act, build_optimizer, count_parameters, kl_divergence, masked_l1
+from exact.policy.model.backbone import FrozenBatchNorm2d, ResNetBody, build_backbone, make_norm
+from exact.policy.model.position_encoding import SinePositionEmbedding2d, sinusoid_table_1d
+from exact.policy.model.transformer import build_cvae_encoder, build_transformer
 
 torch.set_num_threads(1)
 

@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 import torch
 
-from exact.policy.act import build_act, build_optimizer, masked_l1
-from exact.policy.chunks import make_chunks
 from exact.policy.config import PolicyConfig
+from exact.policy.model.act import build_act, build_optimizer, masked_l1
 from exact.policy.normalize import Normalizer, images_to_tensor
+from exact.policy.training.chunks import make_chunks
 
 torch.set_num_threads(1)
 

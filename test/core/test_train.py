@@ -18,9 +18,9 @@ from exact import cli
 from exact.constants import VALVE_MAX, VALVE_MIN
 from exact.policy.checkpoint import CheckpointError, load_checkpoint
 from exact.policy.config import load_policy_config, save_policy_config
-from exact.policy.dataset import EpisodeDataset
 from exact.policy.inference import PolicyRunner
-from exact.policy.train import evaluate, step_seed, train, weight_digest
+from exact.policy.training.dataset import EpisodeDataset
+from exact.policy.training.train import evaluate, step_seed, train, weight_digest
 
 torch.set_num_threads(1)
 
@@ -146,7 +146,7 @@ def test_ddp_two_gloo_processes_stay_in_sync(bags, config_file, tmp_path):
     out = tmp_path / 'ddp'
     env = {**os.environ, 'MASTER_ADDR': '127.0.0.1', 'OMP_NUM_THREADS': '1'}
     cmd = [sys.executable, '-m', 'torch.distributed.run', '--nproc_per_node=2', '--master_addr=127.0.0.1',
-           f'--master_port={_free_port()}', '-m', 'exact.policy.train', '--task', 'reach', '--data', str(bags),
+           f'--master_port={_free_port()}', '-m', 'exact.policy.training', '--task', 'reach', '--data', str(bags),
            '--config', str(config_file), '--out', str(out), '--steps', '16', '--val-every', '8', '--no-progress']
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120, env=env)
     assert proc.returncode == 0, proc.stdout + proc.stderr

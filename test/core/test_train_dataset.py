@@ -7,9 +7,9 @@ import pytest
 import torch
 
 from exact.data import bagio, schema
-from exact.policy import dataset as D
 from exact.policy.config import PolicyConfig
 from exact.policy.normalize import prepare_image
+from exact.policy.training import dataset as D
 
 torch.set_num_threads(1)
 
@@ -150,11 +150,16 @@ def test_task_resolution_precedence():
 
 
 def test_task_tables_agree_with_the_operators():
+    from exact import cli, constants
     from exact.operators.tasks import TASK_MODE, TASKS
-    from exact.policy.train import TASK_CHOICES
 
-    assert D.TASKS == TASKS == TASK_CHOICES
-    assert D.TASK_ACTION_MODE == TASK_MODE
+    # one definition (exact.constants), the same objects everywhere, the command lines' choices included
+    assert D.TASKS is TASKS is constants.TASKS == ('reach', 'dig_dump', 'dig_dump_return')
+    assert D.TASK_ACTION_MODE is TASK_MODE is constants.TASK_ACTION_MODE
+    for command in ('train', 'eval'):
+        sub = cli.build_parser(command)._subparsers._group_actions[0].choices[command]
+        task = next(a for a in sub._actions if a.dest == 'task')
+        assert tuple(task.choices) == constants.TASKS, command
 
 
 def test_split_holds_out_the_last_or_the_named_episode(bags):

@@ -24,9 +24,9 @@ from sensor_msgs.msg import CompressedImage, Image, JointState
 from test_e2e import tiny_checkpoint
 
 from exact.constants import JOINT_NAMES, NEUTRAL
-from exact.policy.act import build_act
 from exact.policy.checkpoint import save_checkpoint
 from exact.policy.config import PolicyConfig
+from exact.policy.model.act import build_act
 from exact.policy.normalize import Normalizer
 from exact_msgs.msg import ValveCommand
 from exact_ros.convert import compressed_image_msg, from_time, image_msg, to_time

@@ -15,9 +15,9 @@ from sensor_msgs.msg import Image, JointState
 from exact.bridge.codec import ValveCodec
 from exact.bridge.rc import SimulatedRC
 from exact.constants import NEUTRAL
-from exact.policy.act import build_act
 from exact.policy.checkpoint import save_checkpoint
 from exact.policy.config import PolicyConfig
+from exact.policy.model.act import build_act
 from exact.policy.normalize import Normalizer
 from exact_ros.convert import joint_state_msg, to_time
 from exact_ros.nodes.act_policy import ActPolicy

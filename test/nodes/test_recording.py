@@ -11,7 +11,7 @@ from rclpy.parameter import Parameter
 from exact.constants import NEUTRAL
 from exact.data import bagio, schema
 from exact.policy.config import PolicyConfig
-from exact.policy.dataset import EpisodeDataset
+from exact.policy.training.dataset import EpisodeDataset
 from exact_msgs.msg import ValveCommand
 from exact_ros.convert import valve_msg
 from exact_ros.nodes.can_bridge import SUCCESS, CanBridge

@@ -13,7 +13,7 @@ from test_e2e import tiny_checkpoint
 from exact.data import bagio, schema
 from exact.hydraulics import load_plant
 from exact.machine.params import load_excavator
-from exact.policy.eval_protocols import offline_protocol
+from exact.policy.eval.protocols import offline_protocol
 from exact.policy.inference import PolicyRunner
 from exact_ros.convert import joint_positions
 from exact_ros.nodes.act_policy import ActPolicy

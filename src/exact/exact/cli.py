@@ -1,7 +1,8 @@
 """The ``exact`` command line: ``exact generate | figures | train | eval | model ...``.
 
-Each subcommand lives in the module that owns its concept and exposes ``add_arguments(parser)`` and
-``run(args) -> int``; heavy imports happen inside ``run`` so that ``exact --help`` stays fast.
+Each subcommand's module exposes ``add_arguments(parser)`` and ``run(args) -> int`` and stays light: the policy
+commands are command-line modules of their own (``exact.policy.training.cli``, ``exact.policy.eval.cli``) whose
+``run`` imports the implementation, so that ``exact --help`` stays fast (no torch).
 """
 
 from __future__ import annotations
@@ -14,8 +15,9 @@ import sys
 COMMANDS: dict[str, tuple[str, str]] = {
     'generate': ('exact.sim.generate', 'generate demonstration bags with the virtual excavator'),
     'figures': ('exact.sim.figures', 'contact sheet and bucket-trajectory plot of an episode bag'),
-    'train': ('exact.policy.train', 'train an ACT policy on episode bags (checkpoints, loss curve, metrics; DDP)'),
-    'eval': ('exact.policy.evaluate', 'evaluate a policy: paper protocol, closed loop, spectra, baselines, report'),
+    'train': ('exact.policy.training.cli',
+              'train an ACT policy on episode bags (checkpoints, loss curve, metrics; DDP)'),
+    'eval': ('exact.policy.eval.cli', 'evaluate a policy: paper protocol, closed loop, spectra, baselines, report'),
     'model': ('exact.workbench.cli', 'valve-model workbench: fit, compare, diagnose and report models on bags'),
 }
 

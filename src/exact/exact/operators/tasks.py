@@ -20,14 +20,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from exact.constants import TASK_ACTION_MODE, TASKS
 from exact.control.servo import JointTracker, ValveMap
 from exact.machine import kinematics
 from exact.operators.criteria import return_tip
 from exact.operators.human import HumanConfig, HumanHand
 
-TASKS = ('reach', 'dig_dump', 'dig_dump_return')
-#: action space of each task
-TASK_MODE = {'reach': 'valve', 'dig_dump': 'valve', 'dig_dump_return': 'joint'}
+#: action space of each task (``exact.constants.TASK_ACTION_MODE``)
+TASK_MODE = TASK_ACTION_MODE
 #: the paper's Table I: (episodes, mean episode length [steps])
 PAPER_TABLE1 = {'reach': (8, 180.5), 'dig_dump': (12, 361.0), 'dig_dump_return': (12, 397.8)}
 

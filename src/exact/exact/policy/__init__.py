@@ -1,17 +1,19 @@
-"""ExACT core: the ACT imitation policy (torch; no ROS).
+"""ExACT core: the ACT imitation policy (torch; no ROS), grouped as its pipeline.
 
-Modules, one per part (import them directly; this package imports nothing, so ``ensemble`` and ``chunks``
-stay usable without torch):
+Import the modules directly; this package and its subpackages import nothing, so ``execution`` and
+``training.chunks`` stay usable without torch:
 
-- ``config``: ``PolicyConfig`` (frozen dataclass, YAML via ``exact.config``), ``load_policy_config``.
-- ``backbone``: ResNet-18-style CNN + 1x1 projection, ``build_backbone``.
-- ``position_encoding``: 2D/1D sine embeddings, ``build_position_encoding``.
-- ``transformer``: DETR-style encoder/decoder, ``build_transformer``, ``build_cvae_encoder``.
-- ``act``: the ACT model and its loss, ``build_act``, ``build_optimizer``.
-- ``normalize``: joint/action statistics (``Normalizer``) and image conversion.
-- ``chunks``: action-chunk training targets with padding masks (numpy).
-- ``ensemble``: ``TemporalEnsembler`` (numpy).
-- ``checkpoint``: ``save_checkpoint`` / ``load_checkpoint`` with input checks.
-- ``inference``: ``PolicyRunner`` (model + normaliser + ensembler, one call per control step).
+- ``config``: ``PolicyConfig`` (frozen dataclass, YAML via ``exact.config``), ``load_policy_config``, ``INPUT_FIELDS``.
+- ``features``, ``normalize``: the state vector a policy takes; joint/action statistics (``Normalizer``), images.
+- ``model/``: ``act`` (the ACT model and its loss, ``build_act``, ``build_optimizer``), ``backbone`` (ResNet-18-style
+  CNN + 1x1 projection), ``transformer`` (DETR-style encoder/decoder, CVAE encoder), ``position_encoding``.
+- ``training/``: ``dataset`` (bags -> samples, tasks, the split), ``chunks`` (action-chunk targets, numpy),
+  ``augment``, ``train`` (the stages of a run, DDP), ``cli`` (``exact train``; ``python -m exact.policy.training``).
+- ``checkpoint``: ``save_checkpoint`` / ``load_checkpoint`` with input checks, ``run_checkpoints``.
+- ``execution``: how chunks become actions (numpy): ``TemporalEnsembler``, ``HorizonEnsembler``, ``Execution`` specs;
+  the runtime of the ``act_policy`` node and of the evaluation alike.
+- ``inference``: ``PolicyRunner`` (model + normaliser + execution, one call per control step), ``PolicyAverage``.
+- ``eval/``: ``protocols`` (offline pretest, closed loop), ``metrics``, ``evaluate`` (the stages of an evaluation),
+  ``report`` (figures, HTML), ``cli`` (``exact eval``).
 - ``benchmark``: ``python -m exact.policy.benchmark CONFIG`` (parameters, latency, training-step time).
 """

@@ -31,8 +31,8 @@ from typing import Any
 import torch
 
 from exact.config import ConfigError
-from exact.policy.act import ACT, build_act
 from exact.policy.config import INPUT_FIELDS, PolicyConfig
+from exact.policy.model.act import ACT, build_act
 from exact.policy.normalize import Normalizer
 
 FORMAT = 'exact-act-1'

@@ -19,13 +19,13 @@ from pathlib import Path
 from typing import Any
 
 from exact.config import ConfigError, from_dict, load_dataclass, to_dict, write_yaml
+from exact.constants import ENSEMBLE_MODES, N_JOINTS
 
 #: Image streams the policy knows: the front camera and the dig-zone and dump-zone LiDAR elevation maps
 #: (rendered as 3-channel images, as in the paper).
 STREAM_NAMES: tuple[str, ...] = ('camera', 'dig', 'dump')
 ACTION_MODES: tuple[str, ...] = ('valve', 'joint')
 NORM_TYPES: tuple[str, ...] = ('group', 'batch', 'frozen_batch')
-ENSEMBLE_MODES: tuple[str, ...] = ('ensemble', 'off')
 AUTOCAST_DTYPES: tuple[str, ...] = ('none', 'bfloat16')
 ACTIVATIONS: tuple[str, ...] = ('relu', 'gelu')
 ACTION_LOSSES: tuple[str, ...] = ('l1', 'l2')
@@ -62,26 +62,27 @@ class PolicyConfig:
             averages actions as the effective lever (dead zone removed) and commands through the dead-zone
             inverse (``exact.policy.normalize``); None (the paper, plain ACT) learns raw valve counts. Stored
             with the normalisation statistics in the checkpoint.
-        drop_pauses: Train without the operator's pauses (``exact.policy.dataset.pause_steps``): runs of steps in
-            which the action does not change (all levers released, or a joint target held) while the machine
-            stands still, unless the run ends the episode. In a pause the state says nothing about when the
+        drop_pauses: Train without the operator's pauses (``exact.policy.training.dataset.pause_steps``): runs of
+            steps in which the action does not change (all levers released, or a joint target held) while the
+            machine stands still, unless the run ends the episode. In a pause the state says nothing about when the
             operator goes on, so a policy that learned it can stall there for good. The trainer reports how many
             steps it dropped. False (the paper) trains on every step.
         final_hold_keep: Keep at most this many steps of each episode's final hold (the trailing still steps with
-            the levers released, ``exact.policy.dataset.final_hold_start``); None (the paper) keeps all. The
+            the levers released, ``exact.policy.training.dataset.final_hold_start``); None (the paper) keeps all. The
             operator holds 2-3.5 s at the goal before the recording stops: every state near the goal then has
             many "released" samples, and a policy trained with them stops short of the goal.
         augment_shift: Training only: shift every image by a random offset of up to this many pixels per axis,
-            edges repeated (``exact.policy.augment.random_shift``); 0 (the paper) trains on the frames as they are.
+            edges repeated (``exact.policy.training.augment.random_shift``); 0 (the paper) trains on the frames as
+            they are.
         augment_state_noise: Training only: std of Gaussian noise added to the normalised joint input (fractions
-            of each joint's standard deviation; ``exact.policy.augment.state_noise``); 0 (the paper) adds none.
+            of each joint's standard deviation; ``exact.policy.training.augment.state_noise``); 0 (the paper) adds none.
 
     Transformer:
         hidden_dim: Token width D of every transformer; a multiple of 4 (2D sine embedding) and of ``num_heads``.
         num_heads: Attention heads in every transformer layer.
         ff_dim: Width of the feed-forward block in every transformer layer.
         encoder_layers: Layers of the observation encoder.
-        decoder_layers: Layers of the action decoder; all of them feed the head (see ``exact.policy.act``
+        decoder_layers: Layers of the action decoder; all of them feed the head (see ``exact.policy.model.act``
             for why 1 reproduces the original ACT's effective computation).
         dropout: Dropout in attention and feed-forward blocks during training.
         pre_norm: True puts LayerNorm before attention/feed-forward (pre-norm, more stable for deep stacks);
@@ -140,9 +141,9 @@ class PolicyConfig:
     image_height: int = 480
     image_width: int = 640
     action_mode: str = 'valve'
-    state_dim: int = 4
+    state_dim: int = N_JOINTS
     tip_input: bool = False
-    action_dim: int = 4
+    action_dim: int = N_JOINTS
     chunk_size: int = 30
     valve_dead_zone: tuple[float, ...] | None = None
     drop_pauses: bool = False
@@ -208,9 +209,9 @@ class PolicyConfig:
                 raise ValueError(f'valve_dead_zone: only for action_mode valve, not {self.action_mode!r}')
             if len(dz) != self.action_dim or not all(0.0 <= v < 1.0 for v in dz):
                 raise ValueError(f'valve_dead_zone: expected {self.action_dim} fractions in [0, 1), got {list(dz)}')
-        if self.tip_input and self.state_dim != 4:
-            raise ValueError(f'tip_input: needs the 4 joints of the excavator as state (state_dim 4), got '
-                             f'{self.state_dim}')
+        if self.tip_input and self.state_dim != N_JOINTS:
+            raise ValueError(f'tip_input: needs the {N_JOINTS} joints of the excavator as state (state_dim '
+                             f'{N_JOINTS}), got {self.state_dim}')
         if self.final_hold_keep is not None and self.final_hold_keep < 1:
             raise ValueError(f'final_hold_keep: must be >= 1 step or null, got {self.final_hold_keep}')
         if self.augment_shift < 0 or self.augment_shift >= min(self.image_height, self.image_width) // 2:

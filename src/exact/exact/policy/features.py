@@ -1,7 +1,8 @@
 """The state vector a policy takes, from the measured joints: the joints, plus the bucket tip with ``tip_input``.
 
-One function, used by the training data (``exact.policy.dataset``) and at inference (``exact.policy.inference``),
-so both see the same features; the normalisation statistics are then fitted on (and stored for) this vector.
+One function, used by the training data (``exact.policy.training.dataset``) and at inference
+(``exact.policy.inference``), so both see the same features; the normalisation statistics are then fitted on (and
+stored for) this vector.
 
     state_input(joints, config) -> (..., config.state_input_dim)
         [swing, boom, stick, bucket] [rad]                      always
@@ -19,11 +20,12 @@ from typing import Any
 
 import numpy as np
 
+from exact.machine import kinematics
+from exact.machine.params import load_excavator
+
 
 @lru_cache(maxsize=1)
 def _machine() -> Any:
-    from exact.machine.params import load_excavator
-
     return load_excavator()
 
 
@@ -34,8 +36,6 @@ def state_input(joints: np.ndarray, config: Any) -> np.ndarray:
         raise ValueError(f'joints: expected {config.state_dim} values per state, got shape {q.shape}')
     if not getattr(config, 'tip_input', False):
         return q
-    from exact.machine import kinematics
-
     tip = kinematics.bucket_tip(_machine(), q)  # (..., 3) [m]
     return np.concatenate([q, tip], axis=-1)
 

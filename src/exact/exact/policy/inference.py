@@ -22,11 +22,11 @@ from typing import Any, NamedTuple
 import numpy as np
 import torch
 
-from exact.policy.act import ACT
 from exact.policy.checkpoint import load_checkpoint
-from exact.policy.config import PolicyConfig
-from exact.policy.ensemble import TemporalEnsembler
+from exact.policy.config import INPUT_FIELDS, PolicyConfig
+from exact.policy.execution import TemporalEnsembler
 from exact.policy.features import state_input
+from exact.policy.model.act import ACT
 from exact.policy.normalize import Normalizer, images_to_tensor, stack_streams
 
 
@@ -141,9 +141,9 @@ class PolicyRunner:
         return joints
 
 
-#: Config fields every member of a ``PolicyAverage`` must share (what it sees, what it outputs, and how).
-AVERAGE_SHARED: tuple[str, ...] = ('image_streams', 'image_height', 'image_width', 'action_mode', 'state_dim',
-                                   'action_dim', 'chunk_size', 'valve_dead_zone')
+#: Config fields every member of a ``PolicyAverage`` must share (what it sees and outputs: ``INPUT_FIELDS``, and how
+#: its actions are decoded).
+AVERAGE_SHARED: tuple[str, ...] = (*INPUT_FIELDS, 'valve_dead_zone')
 
 
 class PolicyAverage(PolicyRunner):

@@ -16,11 +16,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import sys
 import warnings
-from typing import Any
+
+from exact.jsonutil import json_safe
 
 _HELP = {
     'fit': 'fit a model (linear base + effects, or a model YAML) per joint and write its YAML',
@@ -86,25 +86,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument('--seed', type=int, default=0, help='seed (default: 0)')
     p.add_argument('--overwrite', action='store_true', help='replace existing bags')
     p.add_argument('--json', action='store_true', help='print a machine-readable JSON result')
-
-
-def _clean(x: Any) -> Any:
-    """JSON-safe: numpy to Python, NaN/inf to None."""
-    import numpy as np
-
-    if isinstance(x, dict):
-        return {str(k): _clean(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_clean(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _clean(x.tolist())
-    if isinstance(x, (np.floating, float)):
-        return float(x) if math.isfinite(float(x)) else None
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, (np.bool_,)):
-        return bool(x)
-    return x
 
 
 def _load(args: argparse.Namespace):
@@ -181,7 +162,7 @@ def run(args: argparse.Namespace) -> int:
         else:
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     try:
-        print(json.dumps(_clean(result), indent=2) if getattr(args, 'json', False) else text)
+        print(json.dumps(json_safe(result), indent=2) if getattr(args, 'json', False) else text)
         sys.stdout.flush()
     except BrokenPipeError:  # e.g. piped into head: not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

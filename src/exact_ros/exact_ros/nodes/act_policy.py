@@ -29,7 +29,7 @@ from exact.control.guard import GuardConfig, InputGuard, safe_action
 from exact.control.inputs import InputRefused, RefusalLog, check_joints, decode_checked
 from exact.machine.params import load_excavator
 from exact.policy.checkpoint import run_checkpoints
-from exact.policy.eval_execution import parse_execution
+from exact.policy.execution import parse_execution
 from exact.policy.inference import PolicyAverage, PolicyRunner
 from exact_msgs.msg import ActionChunk, ValveCommand
 from exact_ros.convert import from_time, joint_state_msg, to_time, valve_msg

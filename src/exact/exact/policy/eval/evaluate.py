@@ -1,17 +1,22 @@
-"""Evaluate a trained policy: ``exact eval --checkpoint RUN --data DIR [--baselines] [--json]``.
+"""Evaluate a trained policy: the rows of a comparison by both protocols, the metrics file and the report.
+
+``evaluate`` runs the stages of an evaluation, each a function of its own: the checkpoints (``load_policy``), the
+rows (``build_rows``), the held-out data (``load_held_out``), the offline protocol (``run_offline``), the closed
+loop (``run_closed_loop``) and the metrics (``assemble_metrics``, ``write_outputs``). The command line is
+``exact.policy.eval.cli`` (``exact eval --checkpoint RUN --data DIR [--baselines] [--json]``):
 
     exact eval --checkpoint runs/reach --data bags/reach                       # offline + 50 closed-loop episodes
     exact eval --checkpoint runs/dig_dump --data bags/dig_dump --baselines --baseline-chunk1 runs/dd_c1/checkpoint.pt
     exact eval --checkpoint runs/reach/best.pt --data bags/reach --episodes 0 --json   # offline protocol only
     exact eval --checkpoint runs/reach_a runs/reach_b runs/reach_c --data bags/reach   # three trainings averaged
 
-Two protocols (``exact.policy.eval_protocols``), every row of the comparison on the same data and start states:
+Two protocols (``exact.policy.eval.protocols``), every row of the comparison on the same data and start states:
 
 - offline, the paper's pretest on the held-out bag (the trainer's split: the checkpoint's recorded
   ``val_episode``, else the last bag by name; ``--episode`` overrides): joints integrated from the policy's
   actions by a valve model (Eq. 1 by default, ``--valve-model`` for a fitted one), images replayed. Metrics:
   action L1 / RMSE per joint against the demonstration, joint-position RMSE of the integrated trajectory, bucket
-  tip error, and the error above 1 Hz (``exact.policy.eval_metrics``).
+  tip error, and the error above 1 Hz (``exact.policy.eval.metrics``).
 - closed loop in the virtual excavator (realistic plant, rendered sensors) from ``--episodes`` (50) start states
   no training episode started from (seeds 1_000_000 + i): success rate by the scripted operators' criteria, and
   the spectrum of the valve commands against the demonstrations'.
@@ -21,7 +26,7 @@ ensembling (m = 0.01; ``act_config`` adds the checkpoint's execution when that d
 (``act_no_ensembling``), the chunk-1 behaviour-cloning checkpoint
 (``--baseline-chunk1``, trained with ``params/policy/cpu_chunk1.yaml``) and the proposed change against ACT's
 smoothing of fast valve commands, an execution horizon of a third of the chunk (``default_change``,
-``exact.policy.eval_execution``);
+``exact.policy.execution``);
 ``--execution SPEC`` adds rows for further executions of the same checkpoint. Several ``--checkpoint`` runs are
 averaged into one policy (``exact.policy.inference.PolicyAverage``) in every ACT row.
 
@@ -32,7 +37,7 @@ PNGs it shows (``actions_offline.png``, ``joints_offline.png``, ``trajectory_off
 
 from __future__ import annotations
 
-import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -40,18 +45,41 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-if TYPE_CHECKING:
-    from exact.policy.checkpoint import Checkpoint
-    from exact.policy.eval_execution import Execution
-    from exact.policy.eval_protocols import ClosedLoopConfig, ClosedLoopEpisode, OfflineResult
+import numpy as np
+import torch
+
+from exact.config import ConfigError
+from exact.constants import CONTROL_PERIOD_S, JOINT_NAMES, N_JOINTS, TASK_ACTION_MODE, TASKS
+from exact.data import bagio, schema
+from exact.hydraulics import load_model, plant_path
+from exact.jsonutil import json_safe
+from exact.machine import kinematics
+from exact.machine.params import load_excavator
+from exact.policy.checkpoint import Checkpoint, CheckpointError, load_checkpoint, run_checkpoints
+from exact.policy.config import INPUT_FIELDS
+from exact.policy.eval import report as report_module
+from exact.policy.eval.metrics import (
+    HF_CUTOFF_HZ,
+    WELCH_SEGMENT,
+    mean_psd,
+    nanmean,
+    normalised_l1,
+    percentiles_ms,
+    psd,
+    psd_metrics,
+    signal_metrics,
+    wilson_interval,
+)
+from exact.policy.eval.protocols import ClosedLoop, ClosedLoopConfig, ClosedLoopEpisode, OfflineResult, offline_protocol
+from exact.policy.execution import Execution, parse_execution
+from exact.policy.inference import AVERAGE_SHARED, PolicyAverage, PolicyRunner
+from exact.policy.training.dataset import DatasetError, EpisodeArrays, load_episode_arrays, split_episodes
 
 FORMAT = 'exact-eval-1'
-#: Tasks (as ``exact.policy.dataset.TASKS``; repeated so that ``exact --help`` does not import torch).
-TASK_CHOICES: tuple[str, ...] = ('reach', 'dig_dump', 'dig_dump_return')
 #: The change evaluated against plain ACT with ``--baselines``: an execution horizon of this fraction of the chunk
-#: (chunk 30: query every 10 steps = 1 s and ensemble the 3 overlapping chunks; ``exact.policy.eval_execution``).
+#: (chunk 30: query every 10 steps = 1 s and ensemble the 3 overlapping chunks; ``exact.policy.execution``).
 DEFAULT_CHANGE_FRACTION = 1 / 3
 #: ACT's temporal-ensembling decay (Zhao et al. 2023): the 'act' row of ``--baselines`` is executed with it.
 ACT_M = 0.01
@@ -82,11 +110,9 @@ class Row:
     execution: Execution
     members: tuple[Checkpoint, ...] = ()
 
-    def runner(self, device: str | None = None) -> Any:
+    def runner(self, device: str | None = None) -> PolicyRunner:
         """A fresh ``PolicyRunner`` for this row (resizing images of another size, as the dataset does); a
         ``PolicyAverage`` of all members when the row has several."""
-        from exact.policy.inference import PolicyAverage, PolicyRunner
-
         cfg = self.checkpoint.config
         ensembler = self.execution.build(cfg.chunk_size, cfg.temporal_ensemble_m, cfg.temporal_ensemble_mode)
         if self.members:
@@ -101,85 +127,59 @@ class Row:
         return self.execution.describe(cfg.chunk_size, cfg.temporal_ensemble_m, cfg.temporal_ensemble_mode)
 
 
-# ----------------------------------------------------------------------------------------------------------
-# command line
+@dataclass
+class Policy:
+    """The checkpoints stage: the policy evaluated (``load_policy``)."""
+
+    source: Path  # the first checkpoint (run directory or file) given
+    path: Path  # the first checkpoint file
+    checkpoint: Checkpoint
+    task: str
+    members: tuple[Checkpoint, ...] = ()  # further checkpoints averaged with it
+
+    @property
+    def paths(self) -> list[str]:
+        return [str(self.path), *(str(m.path) for m in self.members)]
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Options of ``exact eval``."""
-    parser.add_argument('--checkpoint', required=True, nargs='+', metavar='RUN', help='run directory (its '
-                        'checkpoint.pt) or a checkpoint file; several: their chunks averaged as one policy '
-                        '(PolicyAverage), the first one\'s held-out episode and statistics used')
-    parser.add_argument('--data', required=True, nargs='+', metavar='DIR', help='the bags the policy was trained '
-                        'on (the held-out one is evaluated offline)')
-    parser.add_argument('--out', metavar='DIR', help='output directory (default: RUN/eval)')
-    parser.add_argument('--json', action='store_true', help='print the metrics as JSON on stdout')
-    parser.add_argument('--task', choices=TASK_CHOICES, help='task (default: the checkpoint\'s)')
-    parser.add_argument('--episode', metavar='NAME', help='bag for the offline protocol (default: the held-out one)')
-    parser.add_argument('--valve-model', metavar='FILE', help='valve model YAML integrating the offline joints '
-                        '(default: params/plants/paper_linear.yaml, Eq. 1)')
-    parser.add_argument('--episodes', type=int, default=50, help='closed-loop start states per row (0: offline '
-                        'only; default 50)')
-    parser.add_argument('--seed-base', type=int, default=1_000_000, help='closed-loop episode i starts from seed '
-                        'SEED_BASE + i (default 1000000)')
-    parser.add_argument('--baselines', action='store_true', help='add ACT with ensembling off, the change '
-                        '(execution horizon chunk_size / 3) and --baseline-chunk1')
-    parser.add_argument('--baseline-chunk1', metavar='CKPT', help='chunk-1 checkpoint (single-step behaviour '
-                        'cloning) on the same data')
-    parser.add_argument('--execution', nargs='+', default=[], metavar='SPEC', help='extra rows: executions of the '
-                        'checkpoint, e.g. horizon:h=5 ensemble:m=0.1 off (see exact.policy.eval_execution)')
-    parser.add_argument('--plant', default='realistic', help='closed-loop valve model: plant name or YAML '
-                        '(default realistic)')
-    parser.add_argument('--render-resolution', type=_resolution, metavar='HxW', help='closed-loop render size '
-                        '(default: the recorded bags\')')
-    parser.add_argument('--lidar-beams', type=_resolution, metavar='CHANNELSxCOLUMNS', help='closed-loop LiDAR '
-                        'beams (default: the sensors file, as exact generate)')
-    parser.add_argument('--jpeg-quality', type=int, default=90, help='camera JPEG quality as in the bags (0: raw)')
-    parser.add_argument('--max-steps', type=int, help='closed-loop step limit (default: the task\'s MAX_STEPS)')
-    parser.add_argument('--still-s', type=float, default=2.0, help='end an episode once the machine stood still '
-                        'this long after moving [s] (default 2)')
-    parser.add_argument('--no-operator-reference', action='store_true', help='do not run the scripted operator '
-                        'from the same start states')
-    parser.add_argument('--device', help='torch device (default: cpu)')
-    parser.add_argument('--threads', type=int, help='torch CPU threads (default: torch\'s; use 1 when other processes '
-                        'share the cores: oversubscribed threads slow small models down up to 100x)')
-    parser.add_argument('--no-progress', action='store_true', help='no progress bars')
+@dataclass
+class HeldOut:
+    """The data stage: the offline episode and what the protocols need with it (``load_held_out``)."""
+
+    bags: list[Path]
+    episode: Path
+    train_bags: list[Path]
+    seen: bool  # the episode was a training episode of the checkpoint (or a member)
+    arrays: EpisodeArrays
+    light: bagio.Episode  # joints, valve commands and the first stream, as recorded
+    machine: Any
+    valve_model: Any  # None for joint actions
+    valve_model_name: str | None
+    dt: float
+    recorded_size: tuple[int, int]
+
+    @property
+    def first_images(self) -> dict[str, np.ndarray]:
+        return {name: self.arrays.images[0, n] for n, name in enumerate(self.arrays.streams)}
+
+    @property
+    def demo_valves(self) -> list[np.ndarray]:
+        valve = self.light.valve
+        return [valve[np.all(np.isfinite(valve), axis=1)]] if valve is not None else []
 
 
-def run(args: argparse.Namespace) -> int:
-    """Entry point of ``exact eval``."""
-    from exact.config import ConfigError
-    from exact.data.bagio import BagError
-    from exact.policy.checkpoint import CheckpointError
+@dataclass
+class ClosedLoopResult:
+    """The closed-loop stage: the episodes of every row and what the metrics say of them (``run_closed_loop``)."""
 
-    try:
-        metrics = evaluate(args.checkpoint, args.data, out_dir=args.out, task=args.task, episode=args.episode,
-                           valve_model=args.valve_model, episodes=args.episodes, seed_base=args.seed_base,
-                           baselines=args.baselines, baseline_chunk1=args.baseline_chunk1,
-                           executions=args.execution, plant=args.plant, render_resolution=args.render_resolution,
-                           lidar_beams=args.lidar_beams, jpeg_quality=args.jpeg_quality, max_steps=args.max_steps,
-                           still_s=args.still_s, operator_reference=not args.no_operator_reference,
-                           device=args.device or 'cpu', threads=args.threads, progress=not args.no_progress)
-    except (BagError, CheckpointError, ConfigError, FileNotFoundError, ValueError) as exc:
-        print(f'exact eval: {exc}', file=sys.stderr)
-        return 1
-    if args.json:
-        print(json.dumps(metrics, indent=2))
-    else:
-        print(format_table(metrics))
-        print(f'wrote {metrics["files"]["report"]} and {metrics["files"]["metrics"]}')
-    return 0
-
-
-def _resolution(text: str) -> tuple[int, int]:
-    """'HxW' -> (H, W): the generator's parser (one place for it)."""
-    from exact.sim.generate import parse_resolution
-
-    return parse_resolution(text)
+    episodes: dict[str, list[ClosedLoopEpisode]]
+    info: dict[str, Any]  # config, start states, operator reference, 'rows': the metrics of every row
+    demo_valves: list[np.ndarray]  # the demonstrations' valve commands the spectra are compared with
+    operator_valves: list[np.ndarray] | None = None
 
 
 # ----------------------------------------------------------------------------------------------------------
-# evaluation
+# the evaluation
 
 
 def evaluate(checkpoint: str | Path | Sequence[str | Path], data: str | Path | Sequence[str | Path], *,
@@ -206,7 +206,7 @@ def evaluate(checkpoint: str | Path | Sequence[str | Path], data: str | Path | S
         seed_base: Seed of closed-loop episode i is ``seed_base + i``.
         baselines: Add 'act_no_ensembling', ``default_change`` and (with ``baseline_chunk1``) 'bc_chunk1' rows.
         baseline_chunk1: Chunk-1 checkpoint trained on the same data (its inputs must match).
-        executions: Extra execution specs of the checkpoint (``exact.policy.eval_execution``), one row each.
+        executions: Extra execution specs of the checkpoint (``exact.policy.execution``), one row each.
         plant, render_resolution, lidar_beams, jpeg_quality, max_steps, still_s: Closed-loop settings
             (``ClosedLoopConfig``); render_resolution None: the recorded bags' image size.
         operator_reference: Also run the scripted operator from the same start states (no rendering).
@@ -222,40 +222,55 @@ def evaluate(checkpoint: str | Path | Sequence[str | Path], data: str | Path | S
         EvalError: a checkpoint that does not fit the data (streams missing in the bag, other task ...).
         CheckpointError, BagError: unreadable files.
     """
-    import numpy as np
-    import torch
-
-    from exact.constants import CONTROL_PERIOD_S
-    from exact.data import bagio, schema
-    from exact.machine.params import load_excavator
-    from exact.policy import dataset as ds
-    from exact.policy.checkpoint import load_checkpoint
-    from exact.policy.eval_execution import Execution, parse_execution
-    from exact.policy.eval_protocols import ClosedLoop, ClosedLoopConfig, offline_protocol
-
     wall = time.perf_counter()
     if threads:
         torch.set_num_threads(int(threads))
+    policy = load_policy(checkpoint, task, device)
+    first = policy.source
+    out = Path(out_dir) if out_dir is not None else (first if first.is_dir() else policy.path.parent) / 'eval'
+    closed_cfg = ClosedLoopConfig(episodes=episodes, seed_base=seed_base, plant=plant,
+                                  render_resolution=render_resolution, lidar_beams=lidar_beams,
+                                  jpeg_quality=jpeg_quality, max_steps=max_steps, still_s=still_s)
+    rows = build_rows(policy, baselines=baselines, baseline_chunk1=baseline_chunk1, executions=executions,
+                      device=device)
+    held = load_held_out(data, policy, episode, valve_model)
+    if closed_cfg.render_resolution is None:
+        closed_cfg = dataclasses.replace(closed_cfg, render_resolution=held.recorded_size)
+    offline, offline_rows = run_offline(rows, held, device, progress)
+    closed = run_closed_loop(rows, held, policy, closed_cfg, data, operator_reference=operator_reference,
+                             device=device, progress=progress)
+    metrics = assemble_metrics(policy, rows, held, offline_rows, closed.info)
+    return write_outputs(out, metrics, offline, closed, held.machine, report=report, wall_start=wall)
+
+
+# ----------------------------------------------------------------------------------------------------------
+# stages
+
+
+def load_policy(checkpoint: str | Path | Sequence[str | Path], task: str | None = None,
+                device: str = 'cpu') -> Policy:
+    """The checkpoints stage: load the (first) checkpoint, its task (checked against ``task``) and the members
+    averaged with it (every file of a run of ``--members``, and further checkpoints given)."""
     paths = [checkpoint] if isinstance(checkpoint, (str, Path)) else list(checkpoint)
     if not paths:
         raise EvalError('checkpoint: none given')
     files = [f for p in paths for f in _run_files(p)]  # a run of --members stands for all its members
-    ckpt_path = files[0]
-    ckpt = load_checkpoint(ckpt_path, device=device)
-    cfg = ckpt.config
+    ckpt = load_checkpoint(files[0], device=device)
     task = _resolve_task(ckpt, task)
     members = tuple(_member(f, ckpt, task, device) for f in files[1:])
-    expected_mode = ds.TASK_ACTION_MODE[task]
+    cfg = ckpt.config
+    expected_mode = TASK_ACTION_MODE[task]
     if cfg.action_mode != expected_mode:
-        _note(f'{ckpt_path}: action_mode {cfg.action_mode!r} differs from task {task}\'s {expected_mode!r}; '
+        _note(f'{files[0]}: action_mode {cfg.action_mode!r} differs from task {task}\'s {expected_mode!r}; '
               f'evaluating as {cfg.action_mode!r}')
-    first = Path(paths[0])
-    out = Path(out_dir) if out_dir is not None else (first if first.is_dir() else ckpt_path.parent) / 'eval'
-    closed_cfg = ClosedLoopConfig(episodes=episodes, seed_base=seed_base, plant=plant,
-                                  render_resolution=render_resolution, lidar_beams=lidar_beams,
-                                  jpeg_quality=jpeg_quality, max_steps=max_steps, still_s=still_s)
+    return Policy(Path(paths[0]), files[0], ckpt, task, members)
 
-    # --- rows --------------------------------------------------------------------------------------------
+
+def build_rows(policy: Policy, *, baselines: bool = False, baseline_chunk1: str | Path | None = None,
+               executions: Sequence[str] = (), device: str = 'cpu') -> list[Row]:
+    """The rows stage: the checkpoint as configured ('act'; with ``baselines`` plain ACT, its configuration if that
+    differs, ensembling off and ``default_change``), the chunk-1 baseline and one row per execution spec."""
+    ckpt, members, cfg = policy.checkpoint, policy.members, policy.checkpoint.config
     act = f'ACT (average of {1 + len(members)})' if members else 'ACT'
     # with --baselines 'act' is plain ACT (its ensembling weights, ACT_M); a config that executes otherwise gets
     # its own row next to it
@@ -268,26 +283,31 @@ def evaluate(checkpoint: str | Path | Sequence[str | Path], data: str | Path | S
         specs = [default_change(cfg.chunk_size), *specs]
     if baseline_chunk1 is not None:
         c1_path = resolve_checkpoint(baseline_chunk1)
-        wanted = {name: getattr(cfg, name) for name in ('image_streams', 'image_height', 'image_width', 'action_mode',
-                                                        'state_dim', 'action_dim')}
+        wanted = {name: getattr(cfg, name) for name in INPUT_FIELDS}
         c1 = load_checkpoint(c1_path, expected={**wanted, 'chunk_size': 1}, device=device)
         c1_task = c1.extra.get('task')
-        if c1_task is not None and c1_task != task:
-            raise EvalError(f'{c1_path}: chunk-1 baseline was trained for task {c1_task!r}, not {task!r}')
+        if c1_task is not None and c1_task != policy.task:
+            raise EvalError(f'{c1_path}: chunk-1 baseline was trained for task {c1_task!r}, not {policy.task!r}')
         rows.append(Row('bc_chunk1', 'BC, chunk 1', c1, Execution('config')))
     for spec in specs:
         spec.build(cfg.chunk_size, cfg.temporal_ensemble_m, cfg.temporal_ensemble_mode)  # checks the horizon
         name = f'act_{spec.slug}'
         if name not in {r.name for r in rows}:
             rows.append(Row(name, f'{act}, {spec.spec}', ckpt, spec, members))
+    return rows
 
-    # --- data ----------------------------------------------------------------------------------------------
+
+def load_held_out(data: str | Path | Sequence[str | Path], policy: Policy, episode: str | None = None,
+                  valve_model: str | Path | None = None) -> HeldOut:
+    """The data stage: the offline episode (the trainer's held-out bag unless ``episode``) loaded as the policy
+    sees it, the training bags, the machine and the valve model that integrates the offline joints."""
+    ckpt, cfg, task = policy.checkpoint, policy.checkpoint.config, policy.task
     bags = bagio.bag_paths(data)
-    held, train_bags, seen = _held_out(bags, ckpt, episode, members)
+    held, train_bags, seen = _held_out(bags, ckpt, episode, policy.members)
     try:
-        arrays = ds.load_episode_arrays(held, cfg, min_steps=2, task=task)
-    except ds.DatasetError as exc:
-        raise EvalError(f'{ckpt_path}: the policy (task {task}, streams {list(cfg.image_streams)}, action_mode '
+        arrays = load_episode_arrays(held, cfg, min_steps=2, task=task)
+    except DatasetError as exc:
+        raise EvalError(f'{policy.path}: the policy (task {task}, streams {list(cfg.image_streams)}, action_mode '
                         f'{cfg.action_mode}) does not fit the data: {exc}') from exc
     if len(arrays) < 16:
         raise EvalError(f'{held}: {len(arrays)} steps; the offline protocol needs at least 16 (spectra)')
@@ -302,115 +322,202 @@ def evaluate(checkpoint: str | Path | Sequence[str | Path], data: str | Path | S
     if abs(step - dt) > 0.2 * dt:
         raise EvalError(f'{held}: joint states every {step:.3f} s; the protocol integrates at {dt} s steps')
     recorded_size = tuple(int(v) for v in light.images[cfg.image_streams[0]][0].shape[:2])
-    if closed_cfg.render_resolution is None:
-        closed_cfg = _replace(closed_cfg, render_resolution=recorded_size)
+    return HeldOut(bags, held, train_bags, seen, arrays, light, machine, model, model_name, dt, recorded_size)
 
-    # --- offline protocol ------------------------------------------------------------------------------
-    from exact.policy import eval_metrics as em
 
-    offline: dict[str, OfflineResult] = {}
-    offline_metrics: dict[str, dict[str, Any]] = {}
-    first_images = {name: arrays.images[0, n] for n, name in enumerate(arrays.streams)}
+def run_offline(rows: Sequence[Row], held: HeldOut, device: str = 'cpu',
+                progress: bool = False) -> tuple[dict[str, OfflineResult], dict[str, dict[str, Any]]]:
+    """The offline protocol of every row on the held-out episode -> (results, metrics) by row name."""
+    cfg = rows[0].checkpoint.config
+    arrays = held.arrays
+    results: dict[str, OfflineResult] = {}
+    metrics: dict[str, dict[str, Any]] = {}
     for row in rows:
         runner = row.runner(device)
-        runner.predict_chunk(arrays.joints[0], first_images)  # warm-up: the first call's set-up is not timed
+        runner.predict_chunk(arrays.joints[0], held.first_images)  # warm-up: the first call's set-up is not timed
         res = offline_protocol(runner, arrays.joints, arrays.actions, arrays.images, arrays.streams,
-                               cfg.action_mode, model, machine, dt)
-        offline[row.name] = res
-        offline_metrics[row.name] = _offline_metrics(res, row.checkpoint.normalizer, machine, em)
+                               cfg.action_mode, held.valve_model, held.machine, held.dt)
+        results[row.name] = res
+        metrics[row.name] = offline_metrics(res, row.checkpoint.normalizer, held.machine)
         if progress:
-            m = offline_metrics[row.name]
+            m = metrics[row.name]
             _note(f'offline {row.name}: action L1 {m["action_l1_normalised"]:.3f} (normalised), joint RMSE '
                   f'{m["joint_rmse_mean_rad"]:.3f} rad, >1 Hz spectral error {m["hf_spectral_error_mean"]:.3f}')
+    return results, metrics
 
-    # --- closed loop --------------------------------------------------------------------------------------
-    closed: dict[str, list[ClosedLoopEpisode]] = {}
+
+def run_closed_loop(rows: Sequence[Row], held: HeldOut, policy: Policy, closed_cfg: ClosedLoopConfig,
+                    data: str | Path | Sequence[str | Path], *, operator_reference: bool = True, device: str = 'cpu',
+                    progress: bool = False) -> ClosedLoopResult:
+    """The closed loop of every row from ``closed_cfg.episodes`` start states (none a training episode's seed),
+    the scripted operator from the same states, and the metrics of each."""
+    cfg = policy.checkpoint.config
+    result = ClosedLoopResult({}, {'config': _plain(closed_cfg)}, held.demo_valves)
     closed_metrics: dict[str, dict[str, Any]] = {}
-    closed_info: dict[str, Any] = {'config': _plain(closed_cfg)}
-    demo_valves = [light.valve[np.all(np.isfinite(light.valve), axis=1)]] if light.valve is not None else []
     if closed_cfg.episodes > 0:
-        train_first, train_valves, train_seeds = _training_starts(train_bags, data)
-        demo_valves = [v for v in train_valves if len(v) >= 16] + demo_valves
+        train_first, train_valves, train_seeds = _training_starts(held.train_bags, data)
+        result.demo_valves = [v for v in train_valves if len(v) >= 16] + result.demo_valves
         collide = sorted(set(train_seeds) & {closed_cfg.seed(i) for i in range(closed_cfg.episodes)})
         if collide:
             raise EvalError(f'closed loop: seeds {collide[:5]} were used to generate the training data '
                             f'(generate.json); choose another seed_base')
-        loop = ClosedLoop(task, closed_cfg, cfg.image_streams, cfg.action_mode, (cfg.image_height, cfg.image_width))
-        starts = loop.start_joints()
-        if len(train_first):
-            dist = np.linalg.norm(starts[:, None, :] - train_first[None, :, :], axis=2).min(axis=1)
-        else:
-            dist = np.full(len(starts), math.nan)
-        closed_info['start_states'] = {
-            'seeds': [closed_cfg.seed(0), closed_cfg.seed(closed_cfg.episodes - 1)],
-            'training_seeds_checked': len(train_seeds), 'training_starts_compared': int(len(train_first)),
-            'min_joint_distance_to_training_start_rad': em.nanmean([dist.min()]) if len(dist) else math.nan,
-            'median_joint_distance_to_training_start_rad': float(np.median(dist)) if len(dist) else math.nan}
-        closed_info['render_resolution'] = list(loop.resolution)
-        closed_info['max_steps'] = loop.max_steps
+        loop = ClosedLoop(policy.task, closed_cfg, cfg.image_streams, cfg.action_mode,
+                          (cfg.image_height, cfg.image_width))
+        result.info['start_states'] = _start_states(loop.start_joints(), train_first, train_seeds, closed_cfg)
+        result.info['render_resolution'] = list(loop.resolution)
+        result.info['max_steps'] = loop.max_steps
         for row in rows:
             runner = row.runner(device)
-            runner.predict_chunk(arrays.joints[0], first_images)  # warm-up, as offline
+            runner.predict_chunk(held.arrays.joints[0], held.first_images)  # warm-up, as offline
             eps = loop.run(runner, progress=progress, desc=f'closed loop {row.name}')
-            closed[row.name] = eps
-            closed_metrics[row.name] = _closed_metrics(eps, demo_valves, em, closed_cfg)
+            result.episodes[row.name] = eps
+            closed_metrics[row.name] = closed_loop_metrics(eps, result.demo_valves)
             if progress:
                 m = closed_metrics[row.name]
                 _note(f'closed loop {row.name}: {m["successes"]}/{m["episodes"]} successes')
         if operator_reference:
             refs = [loop.operator_reference(i) for i in range(closed_cfg.episodes)]
             ok = sum(r['success'] for r in refs)
-            closed_info['operator_reference'] = {
+            result.info['operator_reference'] = {
                 'episodes': len(refs), 'successes': ok, 'success_rate': ok / len(refs),
                 'mean_steps': float(np.mean([r['steps'] for r in refs])),
                 'failures': [{'index': r['index'], 'detail': r['detail']} for r in refs if not r['success']]}
-            closed_info['_operator_valves'] = [r['valves'] for r in refs]
-    closed_info['rows'] = closed_metrics
+            result.operator_valves = [r['valves'] for r in refs]
+    result.info['rows'] = closed_metrics
+    return result
 
-    # --- assemble ----------------------------------------------------------------------------------------
-    from exact.constants import JOINT_NAMES
 
+def assemble_metrics(policy: Policy, rows: Sequence[Row], held: HeldOut, offline: dict[str, dict[str, Any]],
+                     closed_info: dict[str, Any]) -> dict[str, Any]:
+    """The metrics of the evaluation (what ``eval_metrics.json`` holds, less the files and the wall time)."""
+    ckpt, cfg = policy.checkpoint, policy.checkpoint.config
     unit = 'counts' if cfg.action_mode == 'valve' else 'rad'
     metrics: dict[str, Any] = {
-        'format': FORMAT, 'task': task, 'checkpoint': str(ckpt_path),
-        'checkpoints': [str(ckpt_path), *(str(m.path) for m in members)], 'checkpoint_step': ckpt.step,
-        'checkpoint_revision': ckpt.revision, 'data': [str(b) for b in bags], 'held_out_episode': held.name,
-        'held_out_seen_in_training': seen, 'train_episodes': [b.name for b in train_bags],
+        'format': FORMAT, 'task': policy.task, 'checkpoint': str(policy.path),
+        'checkpoints': policy.paths, 'checkpoint_step': ckpt.step,
+        'checkpoint_revision': ckpt.revision, 'data': [str(b) for b in held.bags],
+        'held_out_episode': held.episode.name,
+        'held_out_seen_in_training': held.seen, 'train_episodes': [b.name for b in held.train_bags],
         'image_streams': list(cfg.image_streams), 'image_size': [cfg.image_height, cfg.image_width],
-        'recorded_image_size': list(recorded_size), 'action_mode': cfg.action_mode, 'action_unit': unit,
-        'joints': list(JOINT_NAMES), 'chunk_size': cfg.chunk_size, 'dt_s': dt,
-        'valve_model': model_name, 'hf_cutoff_hz': em.HF_CUTOFF_HZ,
+        'recorded_image_size': list(held.recorded_size), 'action_mode': cfg.action_mode, 'action_unit': unit,
+        'joints': list(JOINT_NAMES), 'chunk_size': cfg.chunk_size, 'dt_s': held.dt,
+        'valve_model': held.valve_model_name, 'hf_cutoff_hz': HF_CUTOFF_HZ,
         'rows': [{'name': r.name, 'label': r.label, 'checkpoint': str(r.checkpoint.path), 'execution': r.execution.spec,
                   'members': [str(r.checkpoint.path), *(str(m.path) for m in r.members)],
                   'description': r.describe(), 'chunk_size': r.checkpoint.config.chunk_size} for r in rows],
-        'offline': offline_metrics,
-        'closed_loop': {k: v for k, v in closed_info.items() if not k.startswith('_')},
+        'offline': offline,
+        'closed_loop': closed_info,
     }
     metrics['table'] = _table(metrics)
     metrics['hf_change'] = _hf_change(metrics)
+    return metrics
+
+
+def write_outputs(out: Path, metrics: dict[str, Any], offline: dict[str, OfflineResult], closed: ClosedLoopResult,
+                  machine: Any, *, report: bool = True, wall_start: float | None = None) -> dict[str, Any]:
+    """``eval_metrics.json`` (and with ``report`` the figures and ``report.html``) in ``out`` -> the metrics as
+    written (plain JSON data: NaN -> None), with the files and the wall time since ``wall_start``."""
     out.mkdir(parents=True, exist_ok=True)
     files = {'metrics': str(out / METRICS_FILE)}
     if report:
-        from exact.policy import eval_report
-
-        files.update(eval_report.write_all(out, metrics, offline, closed, demo_valves,
-                                           closed_info.get('_operator_valves'), machine))
+        files.update(report_module.write_all(out, metrics, offline, closed.episodes, closed.demo_valves,
+                                             closed.operator_valves, machine))
     metrics['files'] = files
-    metrics['wall_time_s'] = time.perf_counter() - wall
+    metrics['wall_time_s'] = time.perf_counter() - wall_start if wall_start is not None else math.nan
     metrics = json_safe(metrics)
     (out / METRICS_FILE).write_text(json.dumps(metrics, indent=2) + '\n')
     if report:
-        from exact.policy import eval_report
-
-        eval_report.write_html(out / 'report.html', metrics, out)
+        report_module.write_html(out / 'report.html', metrics, out)
     return metrics
+
+
+# ----------------------------------------------------------------------------------------------------------
+# metrics of one row
+
+
+def offline_metrics(res: OfflineResult, normalizer: Any, machine: Any) -> dict[str, Any]:
+    """The offline metrics of one row: action errors, joint and bucket-tip errors, > 1 Hz errors, step times."""
+    sig = signal_metrics(res.actions, res.demo_actions)
+    l1_normalised = normalised_l1(res.actions, res.demo_actions, normalizer)
+    joint_rmse = np.sqrt(np.mean((res.joints - res.demo_joints) ** 2, axis=0))
+    ref_rmse = np.sqrt(np.mean((res.reference_joints - res.demo_joints) ** 2, axis=0))
+    tip = kinematics.bucket_tip(machine, res.joints)
+    tip_demo = kinematics.bucket_tip(machine, res.demo_joints)
+    tip_err = np.linalg.norm(tip - tip_demo, axis=1)
+    step = percentiles_ms(res.step_s)
+    return {
+        'steps': int(len(res.t)), 'queries': int(res.queried.sum()),
+        'action_l1': _per_joint(sig['l1']), 'action_rmse': _per_joint(sig['rmse']),
+        'action_l1_normalised': l1_normalised,
+        'joint_rmse_rad': _per_joint(joint_rmse), 'joint_rmse_mean_rad': float(joint_rmse.mean()),
+        'reference_joint_rmse_rad': _per_joint(ref_rmse), 'reference_joint_rmse_mean_rad': float(ref_rmse.mean()),
+        'tip_error_mean_m': float(tip_err.mean()), 'tip_error_final_m': float(tip_err[-1]),
+        'hf_spectral_error': _per_joint(sig['hf_spectral_error']),
+        'hf_spectral_error_mean': nanmean(sig['hf_spectral_error']),
+        'hf_power_ratio': _per_joint(sig['hf_power_ratio']),
+        'hf_tracking_error': _per_joint(sig['hf_tracking_error']),
+        'hf_tracking_error_mean': nanmean(sig['hf_tracking_error']),
+        'hf_rmse': _per_joint(sig['hf_rmse']), 'demo_hf_rms': _per_joint(sig['demo_hf_rms']),
+        'pred_hf_rms': _per_joint(sig['pred_hf_rms']),
+        'policy_step': {**step, 'period_ratio_p99': step['p99_ms'] / 100.0},
+    }
+
+
+def closed_loop_metrics(eps: list[ClosedLoopEpisode], demo_valves: list[Any]) -> dict[str, Any]:
+    """The closed-loop metrics of one row: successes (Wilson interval), ends, errors, valve spectra, step times."""
+    n = len(eps)
+    ok = sum(e.success for e in eps)
+    lo, hi = wilson_interval(ok, n)
+    out: dict[str, Any] = {
+        'episodes': n, 'successes': ok, 'success_rate': ok / n if n else math.nan, 'success_ci95': [lo, hi],
+        'mean_steps': float(np.mean([e.steps for e in eps])),
+        'reasons': {r: sum(e.reason == r for e in eps) for r in ('still', 'step_limit')},
+        'tip_error_mean_m': nanmean([e.tip_error for e in eps]),
+        'dumped_mean_m3': float(np.mean([e.dumped for e in eps])),
+    }
+    long_eps = [e.valves for e in eps if len(e.valves) >= 16]
+    if long_eps and demo_valves:
+        seg = min(WELCH_SEGMENT, min(len(v) for v in long_eps + demo_valves))
+        freqs, p_pol = mean_psd(long_eps, segment=seg)
+        _, p_demo = mean_psd(demo_valves, segment=seg)
+        pm = psd_metrics(freqs, p_pol, p_demo)
+        per_ep = [nanmean(psd_metrics(freqs, psd(v, segment=seg)[1], p_demo)['hf_spectral_error']) for v in long_eps]
+        out.update({'valve_hf_spectral_error': _per_joint(pm['hf_spectral_error']),
+                    'valve_hf_spectral_error_mean': nanmean(pm['hf_spectral_error']),
+                    'valve_hf_power_ratio': _per_joint(pm['hf_power_ratio']),
+                    'episode_valve_hf_spectral_error_mean': nanmean(per_ep),
+                    'episode_valve_hf_spectral_error_sem': float(np.std(per_ep) / math.sqrt(len(per_ep)))
+                    if len(per_ep) > 1 else math.nan})
+    step = percentiles_ms(np.concatenate([e.step_s for e in eps]) if eps else [])
+    out['policy_step'] = {**step, 'period_ratio_p99': step['p99_ms'] / 100.0}
+    out['episodes_detail'] = [e.summary() for e in eps]
+    return out
+
+
+def format_table(metrics: dict[str, Any]) -> str:
+    """The comparison as a text table (what ``exact eval`` prints)."""
+    head = (f'{"row":<24}{"L1 (norm)":>10}{"joint RMSE":>11}{">1Hz spec":>10}{">1Hz track":>11}{"success":>9}'
+            f'{"CL >1Hz spec":>13}{"step p50/p99 [ms]":>19}')
+    more = len(metrics.get('checkpoints', [])) - 1
+    name = metrics['checkpoint'] + (f' averaged with {more} more' if more > 0 else '')
+    lines = [f'{metrics["task"]}: {name} on {metrics["held_out_episode"]} (offline) and '
+             f'{metrics["closed_loop"]["config"]["episodes"]} start states (closed loop)', head]
+    for r in metrics['table']:
+        ok = '-' if r['success_rate'] is None else f'{r["successes"]}/{r["episodes"]}'
+        lines.append(f'{r["name"]:<24}{_fmt(r["action_l1_normalised"]):>10}{_fmt(r["joint_rmse_mean_rad"]):>11}'
+                     f'{_fmt(r["hf_spectral_error_mean"]):>10}{_fmt(r["hf_tracking_error_mean"]):>11}{ok:>9}'
+                     f'{_fmt(r["closed_valve_hf_spectral_error_mean"]):>13}'
+                     f'{_fmt(r["step_p50_ms"], 1):>10}/{_fmt(r["step_p99_ms"], 1):<8}')
+    ref = metrics['closed_loop'].get('operator_reference')
+    if ref:
+        ok = f'{ref["successes"]}/{ref["episodes"]}'
+        lines.append(f'{"scripted operator":<24}{"":>42}{ok:>9}')
+    return '\n'.join(lines)
 
 
 def default_change(chunk_size: int) -> Execution:
     """The execution ``--baselines`` compares with plain ACT: horizon round(chunk_size * DEFAULT_CHANGE_FRACTION),
     at least 2 (1 would be ACT itself) and at most chunk_size."""
-    from exact.policy.eval_execution import Execution
-
     return Execution('horizon', horizon=min(chunk_size, max(2, round(chunk_size * DEFAULT_CHANGE_FRACTION))))
 
 
@@ -424,6 +531,8 @@ def resolve_checkpoint(path: str | Path) -> Path:
     return files[0]
 
 
+# ----------------------------------------------------------------------------------------------------------
+# helpers
 def _resolve_task(ckpt: Checkpoint, task: str | None) -> str:
     have = ckpt.extra.get('task')
     if task is None and have is None:
@@ -431,14 +540,12 @@ def _resolve_task(ckpt: Checkpoint, task: str | None) -> str:
     if task is not None and have is not None and task != have:
         raise EvalError(f'{ckpt.path}: checkpoint was trained for task {have!r}, not {task!r}')
     task = task or have
-    if task not in TASK_CHOICES:
-        raise EvalError(f'{ckpt.path}: unknown task {task!r}; known: {list(TASK_CHOICES)}')
+    if task not in TASKS:
+        raise EvalError(f'{ckpt.path}: unknown task {task!r}; known: {list(TASKS)}')
     return task
 
 
 def _run_files(path: str | Path) -> list[Path]:
-    from exact.policy.checkpoint import CheckpointError, run_checkpoints
-
     try:
         return run_checkpoints(path)
     except CheckpointError as exc:
@@ -447,9 +554,6 @@ def _run_files(path: str | Path) -> list[Path]:
 
 def _member(path: Path, first: Checkpoint, task: str, device: str) -> Checkpoint:
     """Load a further member of an averaged policy; it must be of ``task`` and fit ``first`` (AVERAGE_SHARED)."""
-    from exact.policy.checkpoint import load_checkpoint
-    from exact.policy.inference import AVERAGE_SHARED
-
     member = load_checkpoint(path, device=device)
     _resolve_task(member, task)
     diffs = [f'{f} {getattr(member.config, f)!r} (first: {getattr(first.config, f)!r})' for f in AVERAGE_SHARED
@@ -463,8 +567,6 @@ def _held_out(bags: list[Path], ckpt: Checkpoint, episode: str | None,
               members: Sequence[Checkpoint] = ()) -> tuple[Path, list[Path], bool]:
     """(offline bag, training bags, whether the offline bag was among the training episodes of the checkpoint
     or of any member averaged with it)."""
-    from exact.policy.dataset import split_episodes
-
     names = [b.name for b in bags]
     trained = list(ckpt.extra.get('train_episodes') or [])
     for m in members:
@@ -490,8 +592,6 @@ def _held_out(bags: list[Path], ckpt: Checkpoint, episode: str | None,
 
 
 def _valve_model(spec: str | Path | None) -> tuple[Any, str]:
-    from exact.hydraulics import load_model, plant_path
-
     spec = DEFAULT_VALVE_MODEL if spec is None else spec
     p = Path(spec)
     path = p if p.is_file() else plant_path(str(spec))
@@ -499,12 +599,8 @@ def _valve_model(spec: str | Path | None) -> tuple[Any, str]:
 
 
 def _training_starts(train_bags: list[Path], data: Any) -> tuple[Any, list[Any], list[int]]:
-    """First joints (n, 4) and valve sequences of the training bags, and the seeds in the data's generate.json."""
-    import numpy as np
-
-    from exact.config import ConfigError
-    from exact.data import bagio, schema
-
+    """First joints (n, N_JOINTS) and valve sequences of the training bags, and the seeds in the data's
+    generate.json."""
     first, valves = [], []
     for bag in train_bags:
         ep = bagio.load_episode(bag, topics=[schema.JOINT_STATES, schema.VALVE_CMD])
@@ -523,72 +619,7 @@ def _training_starts(train_bags: list[Path], data: Any) -> tuple[Any, list[Any],
                 seeds += [int(e['seed']) for e in json.loads(meta.read_text()).get('episodes', [])]
             except (ValueError, KeyError, TypeError) as exc:
                 raise ConfigError(f'{meta}: cannot read the episode seeds: {exc}') from exc
-    return np.array(first).reshape(-1, 4), valves, seeds
-
-
-def _offline_metrics(res: OfflineResult, normalizer: Any, machine: Any, em: Any) -> dict[str, Any]:
-    import numpy as np
-
-    from exact.machine import kinematics
-
-    sig = em.signal_metrics(res.actions, res.demo_actions)
-    l1_normalised = em.normalised_l1(res.actions, res.demo_actions, normalizer)
-    joint_rmse = np.sqrt(np.mean((res.joints - res.demo_joints) ** 2, axis=0))
-    ref_rmse = np.sqrt(np.mean((res.reference_joints - res.demo_joints) ** 2, axis=0))
-    tip = kinematics.bucket_tip(machine, res.joints)
-    tip_demo = kinematics.bucket_tip(machine, res.demo_joints)
-    tip_err = np.linalg.norm(tip - tip_demo, axis=1)
-    step = em.percentiles_ms(res.step_s)
-    return {
-        'steps': int(len(res.t)), 'queries': int(res.queried.sum()),
-        'action_l1': _per_joint(sig['l1']), 'action_rmse': _per_joint(sig['rmse']),
-        'action_l1_normalised': l1_normalised,
-        'joint_rmse_rad': _per_joint(joint_rmse), 'joint_rmse_mean_rad': float(joint_rmse.mean()),
-        'reference_joint_rmse_rad': _per_joint(ref_rmse), 'reference_joint_rmse_mean_rad': float(ref_rmse.mean()),
-        'tip_error_mean_m': float(tip_err.mean()), 'tip_error_final_m': float(tip_err[-1]),
-        'hf_spectral_error': _per_joint(sig['hf_spectral_error']),
-        'hf_spectral_error_mean': em.nanmean(sig['hf_spectral_error']),
-        'hf_power_ratio': _per_joint(sig['hf_power_ratio']),
-        'hf_tracking_error': _per_joint(sig['hf_tracking_error']),
-        'hf_tracking_error_mean': em.nanmean(sig['hf_tracking_error']),
-        'hf_rmse': _per_joint(sig['hf_rmse']), 'demo_hf_rms': _per_joint(sig['demo_hf_rms']),
-        'pred_hf_rms': _per_joint(sig['pred_hf_rms']),
-        'policy_step': {**step, 'period_ratio_p99': step['p99_ms'] / 100.0},
-    }
-
-
-def _closed_metrics(eps: list[ClosedLoopEpisode], demo_valves: list[Any], em: Any,
-                    cfg: ClosedLoopConfig) -> dict[str, Any]:
-    import numpy as np
-
-    n = len(eps)
-    ok = sum(e.success for e in eps)
-    lo, hi = em.wilson_interval(ok, n)
-    out: dict[str, Any] = {
-        'episodes': n, 'successes': ok, 'success_rate': ok / n if n else math.nan, 'success_ci95': [lo, hi],
-        'mean_steps': float(np.mean([e.steps for e in eps])),
-        'reasons': {r: sum(e.reason == r for e in eps) for r in ('still', 'step_limit')},
-        'tip_error_mean_m': em.nanmean([e.tip_error for e in eps]),
-        'dumped_mean_m3': float(np.mean([e.dumped for e in eps])),
-    }
-    long_eps = [e.valves for e in eps if len(e.valves) >= 16]
-    if long_eps and demo_valves:
-        seg = min(em.WELCH_SEGMENT, min(len(v) for v in long_eps + demo_valves))
-        freqs, p_pol = em.mean_psd(long_eps, segment=seg)
-        _, p_demo = em.mean_psd(demo_valves, segment=seg)
-        pm = em.psd_metrics(freqs, p_pol, p_demo)
-        per_ep = [em.nanmean(em.psd_metrics(freqs, em.psd(v, segment=seg)[1], p_demo)['hf_spectral_error'])
-                  for v in long_eps]
-        out.update({'valve_hf_spectral_error': _per_joint(pm['hf_spectral_error']),
-                    'valve_hf_spectral_error_mean': em.nanmean(pm['hf_spectral_error']),
-                    'valve_hf_power_ratio': _per_joint(pm['hf_power_ratio']),
-                    'episode_valve_hf_spectral_error_mean': em.nanmean(per_ep),
-                    'episode_valve_hf_spectral_error_sem': float(np.std(per_ep) / math.sqrt(len(per_ep)))
-                    if len(per_ep) > 1 else math.nan})
-    step = em.percentiles_ms(np.concatenate([e.step_s for e in eps]) if eps else [])
-    out['policy_step'] = {**step, 'period_ratio_p99': step['p99_ms'] / 100.0}
-    out['episodes_detail'] = [e.summary() for e in eps]
-    return out
+    return np.array(first).reshape(-1, N_JOINTS), valves, seeds
 
 
 def _table(metrics: dict[str, Any]) -> list[dict[str, Any]]:
@@ -634,34 +665,7 @@ def _hf_change(metrics: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def format_table(metrics: dict[str, Any]) -> str:
-    """The comparison as a text table (what ``exact eval`` prints)."""
-    head = (f'{"row":<24}{"L1 (norm)":>10}{"joint RMSE":>11}{">1Hz spec":>10}{">1Hz track":>11}{"success":>9}'
-            f'{"CL >1Hz spec":>13}{"step p50/p99 [ms]":>19}')
-    more = len(metrics.get('checkpoints', [])) - 1
-    name = metrics['checkpoint'] + (f' averaged with {more} more' if more > 0 else '')
-    lines = [f'{metrics["task"]}: {name} on {metrics["held_out_episode"]} (offline) and '
-             f'{metrics["closed_loop"]["config"]["episodes"]} start states (closed loop)', head]
-    for r in metrics['table']:
-        ok = '-' if r['success_rate'] is None else f'{r["successes"]}/{r["episodes"]}'
-        lines.append(f'{r["name"]:<24}{_fmt(r["action_l1_normalised"]):>10}{_fmt(r["joint_rmse_mean_rad"]):>11}'
-                     f'{_fmt(r["hf_spectral_error_mean"]):>10}{_fmt(r["hf_tracking_error_mean"]):>11}{ok:>9}'
-                     f'{_fmt(r["closed_valve_hf_spectral_error_mean"]):>13}'
-                     f'{_fmt(r["step_p50_ms"], 1):>10}/{_fmt(r["step_p99_ms"], 1):<8}')
-    ref = metrics['closed_loop'].get('operator_reference')
-    if ref:
-        ok = f'{ref["successes"]}/{ref["episodes"]}'
-        lines.append(f'{"scripted operator":<24}{"":>42}{ok:>9}')
-    return '\n'.join(lines)
-
-
-# ----------------------------------------------------------------------------------------------------------
-# helpers
-
-
 def _per_joint(values: Any) -> dict[str, float]:
-    from exact.constants import JOINT_NAMES
-
     return {name: float(v) for name, v in zip(JOINT_NAMES, list(values))}
 
 
@@ -678,39 +682,28 @@ def _fmt(value: Any, digits: int = 3) -> str:
 
 
 def _plain(obj: Any) -> dict[str, Any]:
-    import dataclasses
-
     return {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(obj).items()}
-
-
-def _replace(obj: Any, **changes: Any) -> Any:
-    import dataclasses
-
-    return dataclasses.replace(obj, **changes)
 
 
 def _note(text: str) -> None:
     print(f'exact eval: {text}', file=sys.stderr)
 
 
-def json_safe(value: Any) -> Any:
-    """Plain JSON data: NaN/inf -> None, numpy scalars and arrays -> numbers and lists, tuples -> lists."""
-    import numpy as np
-
-    if isinstance(value, dict):
-        return {str(k): json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [json_safe(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return json_safe(value.tolist())
-    if isinstance(value, (np.bool_, bool)):
-        return bool(value)
-    if isinstance(value, (np.integer, int)):
-        return int(value)
-    if isinstance(value, (np.floating, float)):
-        return float(value) if math.isfinite(float(value)) else None
-    return value
+def _start_states(starts: np.ndarray, train_first: np.ndarray, train_seeds: list[int],
+                  closed_cfg: ClosedLoopConfig) -> dict[str, Any]:
+    """How far the closed-loop start states lie from the training episodes' (seeds checked, joint distances)."""
+    if len(train_first):
+        dist = np.linalg.norm(starts[:, None, :] - train_first[None, :, :], axis=2).min(axis=1)
+    else:
+        dist = np.full(len(starts), math.nan)
+    return {
+        'seeds': [closed_cfg.seed(0), closed_cfg.seed(closed_cfg.episodes - 1)],
+        'training_seeds_checked': len(train_seeds), 'training_starts_compared': int(len(train_first)),
+        'min_joint_distance_to_training_start_rad': nanmean([dist.min()]) if len(dist) else math.nan,
+        'median_joint_distance_to_training_start_rad': float(np.median(dist)) if len(dist) else math.nan}
 
 
-__all__ = ['DEFAULT_CHANGE_FRACTION', 'EvalError', 'Row', 'add_arguments', 'default_change', 'evaluate',
-           'format_table', 'json_safe', 'resolve_checkpoint', 'run']
+__all__ = ['ACT_M', 'DEFAULT_CHANGE_FRACTION', 'DEFAULT_VALVE_MODEL', 'FORMAT', 'METRICS_FILE', 'ClosedLoopResult',
+           'EvalError', 'HeldOut', 'Policy', 'Row', 'assemble_metrics', 'build_rows', 'closed_loop_metrics',
+           'default_change', 'evaluate', 'format_table', 'load_held_out', 'load_policy', 'offline_metrics',
+           'resolve_checkpoint', 'run_closed_loop', 'run_offline', 'write_outputs']

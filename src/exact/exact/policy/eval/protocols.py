@@ -38,9 +38,16 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
+from tqdm import tqdm
 
-from exact.constants import CONTROL_PERIOD_S, VALVE_MAX, VALVE_MIN
+from exact.constants import CONTROL_PERIOD_S, N_JOINTS, TASK_ACTION_MODE, VALVE_MAX, VALVE_MIN
+from exact.control.servo import JointTracker
+from exact.data import bagio
 from exact.machine import kinematics
+from exact.operators import criteria
+from exact.operators.tasks import ScriptedOperator
+from exact.sim.episode import MAX_STEPS, run_episode
+from exact.sim.excavator import SimConfig, VirtualExcavator
 
 #: Ends of a closed-loop episode.
 REASONS: tuple[str, ...] = ('still', 'step_limit')
@@ -104,7 +111,7 @@ def integrate(actions: np.ndarray, q0: np.ndarray, action_mode: str, valve_model
     if valve_model is not None:
         valve_model.reset()
     actions = np.asarray(actions, dtype=np.float64)
-    q = np.empty((len(actions), 4))
+    q = np.empty((len(actions), N_JOINTS))
     q[0] = q0
     for t in range(len(actions) - 1):
         q[t + 1] = next_joints(q[t], actions[t], action_mode, valve_model, machine, dt)
@@ -137,7 +144,7 @@ def offline_protocol(runner: Runner, joints: np.ndarray, actions: np.ndarray, im
     if valve_model is not None:
         valve_model.reset()
     runner.reset()
-    q = np.empty((steps, 4))
+    q = np.empty((steps, N_JOINTS))
     q[0] = joints[0]
     predicted = np.empty((steps, np.asarray(actions).shape[1]))
     step_s = np.empty(steps)
@@ -168,7 +175,7 @@ class ClosedLoopConfig:
         seed_base: Episode i starts from ``default_rng(seed_base + i)`` (see the module docstring).
         plant: Valve model of the simulator: a plant name ('realistic', 'paper_linear') or a YAML path.
         render_resolution: (height, width) the camera and elevation maps are rendered at [px]; None: the
-            policy's input size. ``exact.policy.evaluate`` defaults it to the resolution of the recorded bags,
+            policy's input size. ``exact.policy.eval.evaluate`` defaults it to the resolution of the recorded bags,
             so the policy sees images made the way its training images were (rendered, then area-resized).
         lidar_beams: (channels, azimuth samples) of the LiDAR, None: the sensors file (as ``exact generate``).
         jpeg_quality: JPEG quality the camera frames are encoded with before the policy sees them (the bags'
@@ -265,13 +272,8 @@ class ClosedLoop:
 
     def __init__(self, task: str, config: ClosedLoopConfig, streams: tuple[str, ...], action_mode: str,
                  image_size: tuple[int, int]) -> None:
-        from exact.control.servo import JointTracker
-        from exact.operators.tasks import TASK_MODE, ScriptedOperator
-        from exact.sim.episode import MAX_STEPS
-        from exact.sim.excavator import SimConfig, VirtualExcavator
-
-        if task not in TASK_MODE:
-            raise ValueError(f'task: unknown task {task!r}; known: {list(TASK_MODE)}')
+        if task not in TASK_ACTION_MODE:
+            raise ValueError(f'task: unknown task {task!r}; known: {list(TASK_ACTION_MODE)}')
         self.task = task
         self.config = config
         self.streams = tuple(streams)
@@ -294,7 +296,7 @@ class ClosedLoop:
     def start_joints(self, count: int | None = None) -> np.ndarray:
         """(n, 4) start joints of the first ``count`` (default: all) episodes [rad], without running them."""
         n = self.config.episodes if count is None else int(count)
-        out = np.empty((n, 4))
+        out = np.empty((n, N_JOINTS))
         for i in range(n):
             rng = np.random.default_rng(self.config.seed(i))
             out[i] = kinematics.clip_to_limits(self.sim.machine, self.operator.start_pose(rng))
@@ -302,8 +304,6 @@ class ClosedLoop:
 
     def observe(self) -> dict[str, np.ndarray]:
         """The policy's images of the current state, prepared as the bags store them."""
-        from exact.data import bagio
-
         obs = self.sim.observe(camera='camera' in self.streams, lidar=self.needs_lidar)
         images: dict[str, np.ndarray] = {}
         for name in self.streams:
@@ -319,8 +319,6 @@ class ClosedLoop:
 
     def run_episode(self, runner: Runner, index: int) -> ClosedLoopEpisode:
         """Episode ``index`` driven by ``runner`` (reset here); see the module docstring for the rules."""
-        from exact.operators.criteria import evaluate
-
         self.start(index)
         sim, cfg = self.sim, self.config
         start_joints = sim.q.copy()
@@ -356,7 +354,7 @@ class ClosedLoop:
                 reason = 'still'
                 break
         steps = len(valves)
-        outcome = evaluate(self.task, sim, start_tip, steps)
+        outcome = criteria.evaluate(self.task, sim, start_tip, steps)
         return ClosedLoopEpisode(index=index, seed=cfg.seed(index), start_joints=start_joints,
                                  success=bool(outcome.success), steps=steps, reason=reason,
                                  tip_error=float(outcome.tip_error), dumped=float(outcome.dumped),
@@ -366,8 +364,6 @@ class ClosedLoop:
     def run(self, runner: Runner, progress: bool = False, desc: str = 'closed loop',
             on_episode: Callable[[ClosedLoopEpisode], None] | None = None) -> list[ClosedLoopEpisode]:
         """All ``config.episodes`` episodes with one runner."""
-        from tqdm import tqdm
-
         out = []
         with tqdm(total=self.config.episodes, desc=desc, unit='episode', disable=not progress,
                   dynamic_ncols=True) as bar:
@@ -382,8 +378,6 @@ class ClosedLoop:
 
     def operator_reference(self, index: int) -> dict[str, Any]:
         """The scripted operator from the start state of episode ``index`` (no rendering): its outcome."""
-        from exact.sim.episode import run_episode
-
         log = run_episode(self.task, self.sim, self.operator, np.random.default_rng(self.config.seed(index)),
                           render=False)
         o = log.outcome

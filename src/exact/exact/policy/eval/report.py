@@ -22,8 +22,10 @@ from typing import Any
 
 import numpy as np
 
-from exact.constants import JOINT_NAMES
-from exact.policy import eval_metrics as em
+from exact.constants import JOINT_NAMES, N_JOINTS
+from exact.machine import kinematics
+from exact.policy.eval import metrics as em
+from exact.world.worksite import load_worksite_config
 
 FIGURES: dict[str, str] = {
     'actions_offline': 'Offline protocol: demonstrated vs predicted actions per joint (paper Fig. 1c / Fig. 4)',
@@ -67,7 +69,7 @@ def plot_actions(path: Path, metrics: dict[str, Any], offline: dict[str, Any]) -
     plt = _plt()
     labels = _labels(metrics)
     unit = metrics['action_unit']
-    fig, axes = plt.subplots(4, 1, figsize=(11, 9), sharex=True)
+    fig, axes = plt.subplots(N_JOINTS, 1, figsize=(11, 9), sharex=True)
     first = next(iter(offline.values()))
     for j, ax in enumerate(axes):
         ax.plot(first.t, first.demo_actions[:, j], label='demonstration', **_DEMO)
@@ -85,7 +87,7 @@ def plot_actions(path: Path, metrics: dict[str, Any], offline: dict[str, Any]) -
 def plot_joints(path: Path, metrics: dict[str, Any], offline: dict[str, Any]) -> Path:
     plt = _plt()
     labels = _labels(metrics)
-    fig, axes = plt.subplots(4, 1, figsize=(11, 9), sharex=True)
+    fig, axes = plt.subplots(N_JOINTS, 1, figsize=(11, 9), sharex=True)
     first = next(iter(offline.values()))
     for j, ax in enumerate(axes):
         ax.plot(first.t, first.demo_joints[:, j], label='recorded', **_DEMO)
@@ -104,8 +106,6 @@ def plot_joints(path: Path, metrics: dict[str, Any], offline: dict[str, Any]) ->
 
 
 def _draw_site(ax: Any) -> None:
-    from exact.world.worksite import load_worksite_config
-
     ter = load_worksite_config().terrain
     for zone, color, label in ((ter.dig_zone, 'saddlebrown', 'dig zone'), (ter.dump_zone, 'green', 'dump zone')):
         c = np.vstack([zone.corners(), zone.corners()[:1]])
@@ -138,8 +138,6 @@ def _finish_views(top: Any, side: Any) -> None:
 
 
 def plot_offline_trajectory(path: Path, metrics: dict[str, Any], offline: dict[str, Any], machine: Any) -> Path:
-    from exact.machine import kinematics
-
     plt = _plt()
     labels = _labels(metrics)
     fig, (top, side) = plt.subplots(1, 2, figsize=(12, 5))
@@ -179,11 +177,12 @@ def plot_spectra(path: Path, metrics: dict[str, Any], offline: dict[str, Any], c
     labels = _labels(metrics)
     colors = _colors(len(offline))
     with_closed = bool(closed) and bool(demo_valves)
-    fig, axes = plt.subplots(2 if with_closed else 1, 4, figsize=(15, 7.5 if with_closed else 4), squeeze=False)
+    fig, axes = plt.subplots(2 if with_closed else 1, N_JOINTS, figsize=(15, 7.5 if with_closed else 4),
+                             squeeze=False)
     first = next(iter(offline.values()))
     freqs, p_demo = em.psd(first.demo_actions)
     unit = metrics['action_unit']
-    for j in range(4):
+    for j in range(N_JOINTS):
         ax = axes[0, j]
         ax.semilogy(freqs, p_demo[:, j] + 1e-30, label='demonstration', **_DEMO)
         for (name, res), color in zip(offline.items(), colors):
@@ -200,7 +199,7 @@ def plot_spectra(path: Path, metrics: dict[str, Any], offline: dict[str, Any], c
             ops = [v for v in operator_valves if len(v) >= seg]
             if ops:
                 _, p_op = em.mean_psd(ops, segment=seg)
-        for j in range(4):
+        for j in range(N_JOINTS):
             ax = axes[1, j]
             ax.semilogy(f2, p_d[:, j] + 1e-30, label='demonstrations (bags)', **_DEMO)
             if p_op is not None:

@@ -32,10 +32,10 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
-from exact.policy.backbone import Backbone, build_backbone
 from exact.policy.config import PolicyConfig
-from exact.policy.position_encoding import SinePositionEmbedding2d, build_position_encoding, sinusoid_table_1d
-from exact.policy.transformer import Transformer, TransformerEncoder, build_cvae_encoder, build_transformer
+from exact.policy.model.backbone import Backbone, build_backbone
+from exact.policy.model.position_encoding import SinePositionEmbedding2d, build_position_encoding, sinusoid_table_1d
+from exact.policy.model.transformer import Transformer, TransformerEncoder, build_cvae_encoder, build_transformer
 
 
 @dataclass

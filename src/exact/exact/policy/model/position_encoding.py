@@ -1,7 +1,7 @@
 """Fixed sinusoidal position embeddings: 2D for feature maps (DETR), 1D for token sequences (ACT's CVAE).
 
 Each image stream gets the same 2D embedding of its feature-map grid; streams are told apart by a learned
-per-stream embedding added in ``exact.policy.act``.
+per-stream embedding added in ``exact.policy.model.act``.
 """
 
 from __future__ import annotations

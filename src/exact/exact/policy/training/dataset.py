@@ -40,23 +40,21 @@ from typing import Any
 import numpy as np
 import torch
 from torch.utils.data import Dataset
+from tqdm import tqdm
 
+from exact.constants import TASK_ACTION_MODE, TASKS
 from exact.data import bagio, schema
-from exact.policy.chunks import make_chunks
 from exact.policy.config import PolicyConfig
 from exact.policy.features import state_input
 from exact.policy.normalize import Normalizer, prepare_image
+from exact.policy.training.chunks import make_chunks
 
-#: Tasks of the paper (same names as ``exact.operators.tasks.TASKS``).
-TASKS: tuple[str, ...] = ('reach', 'dig_dump', 'dig_dump_return')
 #: Image streams each task feeds the policy (the paper adds the elevation maps where the task digs and dumps).
 TASK_STREAMS: dict[str, tuple[str, ...]] = {
     'reach': ('camera',),
     'dig_dump': ('camera', 'dig', 'dump'),
     'dig_dump_return': ('camera', 'dig', 'dump'),
 }
-#: Action space of each task (same as ``exact.operators.tasks.TASK_MODE``).
-TASK_ACTION_MODE: dict[str, str] = {'reach': 'valve', 'dig_dump': 'valve', 'dig_dump_return': 'joint'}
 #: Topic the actions of each action mode are read from.
 ACTION_TOPICS: dict[str, str] = {'valve': schema.VALVE_CMD, 'joint': schema.JOINT_TARGET}
 #: Topics the actions of each action mode may come from, in order of preference (``choose_action_topic``): the
@@ -309,8 +307,6 @@ def load_episode_arrays(path: str | Path, config: PolicyConfig, tolerance: float
 def load_all(paths: str | Path | Iterable[str | Path], config: PolicyConfig, tolerance: float = DEFAULT_TOLERANCE_S,
              min_steps: int | None = None, task: str | None = None, progress: bool = True) -> list[EpisodeArrays]:
     """``load_episode_arrays`` for every bag, with one tqdm bar over all steps (``progress``)."""
-    from tqdm import tqdm
-
     bags = bagio.bag_paths(paths)
     counted = []  # joint-state messages the files hold (the timeline check may drop duplicates among them)
     for p in bags:

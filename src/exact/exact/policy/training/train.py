@@ -1,13 +1,13 @@
 """Train an ACT policy on demonstration bags (one bag per episode), in one process or data-parallel (DDP).
 
-    exact train --task reach --data bags/reach --config params/policy/cpu.yaml --out runs/reach
-    exact train --task reach --data bags/reach --out runs/reach --resume runs/reach/checkpoint.pt --steps 6000
-    torchrun --nproc_per_node=2 -m exact.policy.train --task dig_dump --data bags/dig_dump \\
-        --config params/policy/paper.yaml --out runs/dig_dump            # data-parallel (DDP), one GPU per process
+``train`` runs the stages of a run, each a function of its own: the configuration (``plan_run``: config file,
+task, resume checks), the processes (``setup_process``: threads, determinism, seeds), the data (``load_data``),
+the model and optimiser (``build_model``), the optimisation loop (``train_loop``) and the metrics
+(``train_metrics``). The command line is ``exact.policy.training.cli`` (``exact train``).
 
 One bag per episode (:mod:`exact.data.schema`); the last bag in sorted order (or ``--val-episode``) is held
 out and its validation L1 (normalised, z = 0, eval mode) is measured every ``--val-every`` steps. The task sets
-the image streams and the action mode (``exact.policy.dataset.resolve_task_config``).
+the image streams and the action mode (``exact.policy.training.dataset.resolve_task_config``).
 
 RUN/ receives ``checkpoint.pt`` (latest: weights, optimizer state, step, loss history; resumable), ``best.pt``
 (lowest validation L1), ``loss_curve.png``, ``metrics.json`` and ``config.yaml`` (the configuration used).
@@ -30,7 +30,6 @@ writes files and shows the progress bar. At the end the ranks compare SHA-256 di
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import hashlib
 import json
@@ -39,20 +38,35 @@ import os
 import random
 import sys
 import time
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-if TYPE_CHECKING:
-    import torch
+import numpy as np
+import torch
+import torch.distributed as dist
+from matplotlib.figure import Figure
+from torch.nn.parallel import DistributedDataParallel
+from torch.utils.data.distributed import DistributedSampler
+from tqdm import tqdm
 
-    from exact.policy.act import ACT
-    from exact.policy.config import PolicyConfig
-    from exact.policy.dataset import EpisodeDataset
-    from exact.policy.normalize import Normalizer
+from exact.jsonutil import json_safe
+from exact.policy.checkpoint import Checkpoint, CheckpointError, load_checkpoint, save_checkpoint, source_revision
+from exact.policy.config import PolicyConfig, load_policy_config, save_policy_config
+from exact.policy.model.act import ACT, build_act, build_optimizer
+from exact.policy.normalize import images_to_tensor
+from exact.policy.training.augment import random_shift, state_noise
+from exact.policy.training.dataset import (
+    EpisodeDataset,
+    check_task,
+    data_log_lines,
+    data_summary,
+    load_all,
+    resolve_task_config,
+    split_episodes,
+)
 
-#: Tasks (as ``exact.policy.dataset.TASKS``; repeated here so that ``exact --help`` does not import torch).
-TASK_CHOICES: tuple[str, ...] = ('reach', 'dig_dump', 'dig_dump_return')
 #: Steps averaged for the "final" training losses of metrics.json.
 FINAL_WINDOW = 50
 #: Samples per forward pass during validation (at least the training batch size).
@@ -72,6 +86,92 @@ class TrainResult:
 
 
 @dataclasses.dataclass
+class RunPlan:
+    """The configuration stage: what the run does (``plan_run``)."""
+
+    cfg: PolicyConfig
+    notes: list[str]
+    start_step: int
+    total_steps: int
+    val_every: int
+    checkpoint_every: int
+    resume: str | Path | None = None
+
+
+@dataclasses.dataclass
+class TrainData:
+    """The data stage: training and validation sets (``load_data``)."""
+
+    train_set: EpisodeDataset
+    val_set: EpisodeDataset
+    info: dict[str, Any]  # ``dataset.data_summary``: action topics, duplicates dropped
+    load_time: float
+
+
+@dataclasses.dataclass
+class ModelParts:
+    """The model stage: the model, its optimiser and the module the loop calls (DDP-wrapped with several ranks)."""
+
+    model: ACT
+    optimizer: torch.optim.Optimizer
+    net: torch.nn.Module
+    initial_digests: list[str]
+
+
+@dataclasses.dataclass
+class History:
+    """What a run carries across resumes: the loss history, the validation history and the best validation."""
+
+    history: dict[str, list]
+    val_history: dict[str, list]
+    best_val: float = math.inf
+    best_step: int = -1
+
+    @classmethod
+    def from_checkpoint(cls, ckpt: Checkpoint | None) -> History:
+        extra = ckpt.extra if ckpt is not None else {}
+        return cls(history={k: list(v) for k, v in extra.get('history', {}).items()} or
+                   {'step': [], 'loss': [], 'l1': [], 'kl': []},
+                   val_history={k: list(v) for k, v in extra.get('val_history', {}).items()} or {'step': [], 'l1': []},
+                   best_val=float(extra.get('best_val_l1', math.inf)), best_step=int(extra.get('best_step', -1)))
+
+    def extra(self) -> dict[str, Any]:
+        return {'history': self.history, 'val_history': self.val_history, 'best_val_l1': self.best_val,
+                'best_step': self.best_step}
+
+
+@dataclasses.dataclass
+class RunFiles:
+    """Where a run writes, and what every checkpoint records besides the weights."""
+
+    out_dir: Path
+    info: dict[str, Any]  # task, episodes, seed, world size
+    revision: str
+
+    @property
+    def checkpoint(self) -> Path:
+        return self.out_dir / 'checkpoint.pt'
+
+    @property
+    def best(self) -> Path:
+        return self.out_dir / 'best.pt'
+
+    def save(self, path: Path, model: ACT, data: TrainData, step: int, optimizer: torch.optim.Optimizer | None,
+             history: History) -> None:
+        save_checkpoint(path, model, data.train_set.normalizer, step=step, optimizer=optimizer,
+                        extra={**self.info, **history.extra()}, revision=self.revision)
+
+
+@dataclasses.dataclass
+class LoopResult:
+    """What the optimisation loop measured."""
+
+    batch_size: int
+    step_time: float
+    last_val: dict[str, Any]
+
+
+@dataclasses.dataclass
 class _Dist:
     rank: int = 0
     world: int = 1
@@ -84,83 +184,7 @@ class _Dist:
 
 
 # ----------------------------------------------------------------------------------------------------------
-# command line
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Options of ``exact train``."""
-    parser.add_argument('--task', required=True, choices=TASK_CHOICES, help='task of the episodes')
-    parser.add_argument('--data', required=True, nargs='+', metavar='DIR', help='bags or directories of bags')
-    parser.add_argument('--config', metavar='FILE', help='policy YAML (params/policy/*.yaml); with --resume '
-                        'optional (the checkpoint\'s is used and must agree)')
-    parser.add_argument('--out', required=True, metavar='RUN', help='run directory for checkpoints, plots, metrics')
-    parser.add_argument('--steps', type=int, help='total optimisation steps (default: training_steps of the config)')
-    parser.add_argument('--resume', metavar='CKPT', help='continue from this checkpoint (e.g. RUN/checkpoint.pt)')
-    parser.add_argument('--val-episode', metavar='NAME', help='held-out bag (default: the last in sorted order)')
-    parser.add_argument('--seed', type=int, help='seed of every generator (default: the config\'s)')
-    parser.add_argument('--members', type=int, metavar='N', help='train N policies, seeds SEED .. SEED + N - 1, '
-                        'into RUN/member_0 .. member_N-1; exact eval and act_policy run such a run as their average '
-                        '(PolicyAverage; default: the config\'s members, 1 = one policy in RUN)')
-    parser.add_argument('--streams', nargs='+', metavar='STREAM', help='override the task\'s image streams')
-    parser.add_argument('--action-mode', choices=('valve', 'joint'), help='override the task\'s action mode')
-    parser.add_argument('--val-every', type=int, metavar='N', help='validate every N steps (default: steps/20, '
-                        '<= 1000)')
-    parser.add_argument('--checkpoint-every', type=int, metavar='N', help='write checkpoint.pt every N steps '
-                        '(default: as --val-every)')
-    parser.add_argument('--threads', type=int, help='torch CPU threads per process (default: cores / local '
-                        'processes)')
-    parser.add_argument('--tolerance', type=float, default=0.05, help='alignment tolerance of actions and frames '
-                        'to the joint states [s] (default 0.05)')
-    parser.add_argument('--min-steps', type=int, help='fewest steps per episode (default: chunk_size)')
-    parser.add_argument('--deterministic', action='store_true', help='torch deterministic algorithms (CUDA)')
-    parser.add_argument('--no-progress', action='store_true', help='no progress bars')
-
-
-def run(args: argparse.Namespace) -> int:
-    """Entry point of ``exact train``."""
-    if args.config is None and args.resume is None:
-        print('exact train: --config is required (unless --resume gives a checkpoint)', file=sys.stderr)
-        return 2
-    from exact.config import ConfigError
-    from exact.data.bagio import BagError
-    from exact.policy.checkpoint import MEMBER_PREFIX, CheckpointError
-    from exact.policy.config import load_policy_config
-
-    try:
-        given = load_policy_config(args.config) if args.config is not None else None
-        members = args.members if args.members is not None else (
-            given.members if given is not None and args.resume is None else 1)
-        if members < 1:
-            print(f'exact train: --members must be >= 1, got {members}', file=sys.stderr)
-            return 2
-        if members > 1 and args.resume is not None:
-            print('exact train: --members with --resume: resume each RUN/member_i on its own (--members 1)',
-                  file=sys.stderr)
-            return 2
-        seed0 = args.seed if args.seed is not None else (given.seed if given is not None else None)
-        for i in range(members):
-            out = Path(args.out) / f'{MEMBER_PREFIX}{i}' if members > 1 else args.out
-            seed = args.seed if members == 1 else seed0 + i
-            result = train(args.config, args.task, args.data, out, resume=args.resume, steps=args.steps,
-                           val_episode=args.val_episode, seed=seed, streams=args.streams,
-                           action_mode=args.action_mode, val_every=args.val_every,
-                           checkpoint_every=args.checkpoint_every, threads=args.threads, tolerance=args.tolerance,
-                           min_steps=args.min_steps, deterministic=args.deterministic, progress=not args.no_progress)
-            if result.metrics.get('rank') == 0:
-                m = result.metrics
-                who = f'member {i + 1}/{members} (seed {seed}): ' if members > 1 else ''
-                print(f'{who}{m["task"]}: {m["steps"]} steps, train L1 {m["final"]["l1"]:.4f}, validation L1 '
-                      f'{m["val_l1"]:.4f} (best {m["best_val_l1"]:.4f} at step {m["best_step"]}), '
-                      f'{m["samples_per_s"]:.1f} samples/s, {m["wall_time_s"] / 60:.1f} min; wrote '
-                      f'{result.out_dir}')
-    except (BagError, CheckpointError, ConfigError, ValueError) as exc:
-        print(f'exact train: {exc}', file=sys.stderr)
-        return 1
-    return 0
-
-
-# ----------------------------------------------------------------------------------------------------------
-# training
+# the run
 
 
 def train(config: PolicyConfig | str | Path | None, task: str, data: str | Path | Sequence[str | Path],
@@ -190,44 +214,67 @@ def train(config: PolicyConfig | str | Path | None, task: str, data: str | Path 
         deterministic: ``torch.use_deterministic_algorithms(True)`` (and cuDNN deterministic).
         progress: tqdm bars (rank 0 only).
     """
-    import numpy as np
-    import torch
-
-    from exact.policy import dataset as ds_mod
-    from exact.policy.checkpoint import CheckpointError, load_checkpoint, source_revision
-    from exact.policy.config import PolicyConfig, load_policy_config, save_policy_config
-
     wall_start = time.perf_counter()
-    ds_mod.check_task(task)
     out_dir = Path(out_dir)
+    plan, ckpt = plan_run(config, task, out_dir, resume, steps=steps, seed=seed, streams=streams,
+                          action_mode=action_mode, val_every=val_every, checkpoint_every=checkpoint_every)
+    dist_info = _init_distributed(plan.cfg)
+    if dist_info.world > 1 and plan.cfg.device.startswith('cuda:'):
+        plan.notes.append(f'device {plan.cfg.device} -> cuda (one GPU per process: cuda:{dist_info.local_rank})')
+        plan.cfg = plan.cfg.replace(device='cuda')
+    progress = progress and dist_info.main
+    try:
+        device = setup_process(plan.cfg, dist_info, threads, deterministic)
+        if dist_info.main:
+            for note in plan.notes:
+                print(f'exact train: {note}', file=sys.stderr)
+        train_data = load_data(plan.cfg, task, data, val_episode, ckpt, resume=resume, tolerance=tolerance,
+                               min_steps=min_steps, progress=progress, log=dist_info.main)
+        parts = build_model(plan.cfg, ckpt, device, dist_info)
+        history = History.from_checkpoint(ckpt)
+        del ckpt  # the weights and optimiser state live in the model and the optimiser now
+        files = RunFiles(out_dir, {'task': task, 'train_episodes': train_data.train_set.names,
+                                   'val_episode': train_data.val_set.names[0], 'seed': plan.cfg.seed,
+                                   'world_size': dist_info.world},
+                         source_revision() if dist_info.main else 'unknown')
+        if dist_info.main:
+            out_dir.mkdir(parents=True, exist_ok=True)
+            save_policy_config(out_dir / 'config.yaml', plan.cfg)
+        loop = train_loop(plan, train_data, parts, history, files, dist_info, device, task, progress)
+        metrics = train_metrics(plan, train_data, parts, history, loop, dist_info, device, task,
+                                revision=files.revision, wall_start=wall_start)
+        if dist_info.main:
+            (out_dir / 'metrics.json').write_text(json.dumps(json_safe(metrics), indent=2) + '\n')
+        if not metrics['ranks_in_sync']:
+            raise RuntimeError(f'data-parallel ranks diverged: weight digests {metrics["rank_weight_sha256"]} '
+                               f'(initial {metrics["initial_weight_sha256"]})')
+        return TrainResult(out_dir, files.checkpoint, files.best if files.best.exists() else None, metrics)
+    finally:
+        if dist_info.created:
+            dist.destroy_process_group()
+
+
+# ----------------------------------------------------------------------------------------------------------
+# stages
+
+
+def plan_run(config: PolicyConfig | str | Path | None, task: str, out_dir: Path, resume: str | Path | None = None, *,
+             steps: int | None = None, seed: int | None = None, streams: Sequence[str] | None = None,
+             action_mode: str | None = None, val_every: int | None = None,
+             checkpoint_every: int | None = None) -> tuple[RunPlan, Checkpoint | None]:
+    """The configuration stage: the config of the run (the task's streams and action mode, ``seed``, ``steps``),
+    its periods, and with ``resume`` the checkpoint, checked against what is given. -> (plan, checkpoint or None)."""
+    check_task(task)
     ckpt = None
-    notes: list[str] = []
     if resume is not None:
         ckpt = load_checkpoint(resume, device='cpu')
-        if ckpt.optimizer_state is None:
-            raise CheckpointError(f'{resume}: checkpoint has no optimizer state (best.pt?); resume from '
-                                  'checkpoint.pt')
-        have_task = ckpt.extra.get('task')
-        if have_task != task:
-            raise CheckpointError(f'{resume}: checkpoint was trained for task {have_task!r}, not {task!r}')
-        cfg = ckpt.config
-        if config is not None:
-            given = config if isinstance(config, PolicyConfig) else load_policy_config(config)
-            given, _ = ds_mod.resolve_task_config(given, task, streams, action_mode)
-            given = given.replace(seed=seed) if seed is not None else given
-            _check_resume_config(cfg, given, resume)
-            cfg = cfg.replace(device=given.device)
-        elif seed is not None and seed != cfg.seed:
-            raise CheckpointError(f'{resume}: checkpoint was trained with seed {cfg.seed}, not {seed}')
-        if streams is not None or action_mode is not None:
-            check, _ = ds_mod.resolve_task_config(cfg, task, streams, action_mode)
-            _check_resume_config(cfg, check, resume)
-        notes.append(f'resuming {resume} at step {ckpt.step}')
+        cfg = _resume_config(ckpt, config, task, resume, seed=seed, streams=streams, action_mode=action_mode)
+        notes = [f'resuming {resume} at step {ckpt.step}']
     else:
         if config is None:
             raise ValueError('train: config is required unless resuming')
         source = config if isinstance(config, PolicyConfig) else load_policy_config(config)
-        cfg, notes = ds_mod.resolve_task_config(source, task, streams, action_mode)
+        cfg, notes = resolve_task_config(source, task, streams, action_mode)
         if seed is not None:
             cfg = cfg.replace(seed=seed)
         if (out_dir / 'checkpoint.pt').exists():
@@ -244,230 +291,219 @@ def train(config: PolicyConfig | str | Path | None, task: str, data: str | Path 
     checkpoint_every = int(checkpoint_every) if checkpoint_every else val_every
     if val_every < 1 or checkpoint_every < 1:
         raise ValueError('val_every and checkpoint_every must be >= 1')
+    return RunPlan(cfg, notes, start_step, total_steps, val_every, checkpoint_every, resume), ckpt
 
-    # --- processes, device, threads, seeds ------------------------------------------------------------
-    dist_info = _init_distributed(cfg)
-    if dist_info.world > 1 and cfg.device.startswith('cuda:'):
-        notes.append(f'device {cfg.device} -> cuda (one GPU per process: cuda:{dist_info.local_rank})')
-        cfg = cfg.replace(device='cuda')
-    progress = progress and dist_info.main
+
+def setup_process(cfg: PolicyConfig, dist_info: _Dist, threads: int | None = None,
+                  deterministic: bool = False) -> torch.device:
+    """Threads (default: the cores of this machine / its processes), deterministic algorithms, the seeds of
+    python, numpy and torch; -> the torch device."""
+    local_world = int(os.environ.get('LOCAL_WORLD_SIZE', dist_info.world))
+    if threads is None:
+        threads = max(1, _available_cores() // max(1, local_world))
+    torch.set_num_threads(int(threads))
+    if deterministic:
+        torch.use_deterministic_algorithms(True, warn_only=True)
+        torch.backends.cudnn.deterministic = True
+        torch.backends.cudnn.benchmark = False
+        os.environ.setdefault('CUBLAS_WORKSPACE_CONFIG', ':4096:8')
+    random.seed(cfg.seed)
+    np.random.seed(cfg.seed % 2**32)
+    torch.manual_seed(cfg.seed)
+    return torch.device(cfg.device)
+
+
+def load_data(cfg: PolicyConfig, task: str, data: str | Path | Sequence[str | Path], val_episode: str | None = None,
+              ckpt: Checkpoint | None = None, *, resume: str | Path | None = None, tolerance: float = 0.05,
+              min_steps: int | None = None, progress: bool = False, log: bool = True) -> TrainData:
+    """The data stage: split the bags (a resumed run: the checkpoint's split, checked), load every episode, build
+    the training set (its normaliser fitted, or the checkpoint's) and the validation set; ``log``: print what was
+    loaded (rank 0)."""
+    load_start = time.perf_counter()
+    if ckpt is not None and val_episode is None:
+        val_episode = ckpt.extra.get('val_episode')
+    train_paths, val_path = split_episodes(data, val_episode)
+    if ckpt is not None:
+        want = list(ckpt.extra.get('train_episodes', []))
+        have = [p.name for p in train_paths]
+        if want != have:
+            raise CheckpointError(f'{resume}: checkpoint was trained on episodes {want} (held out '
+                                  f'{ckpt.extra.get("val_episode")!r}); the data gives {have} (held out '
+                                  f'{val_path.name!r})')
+    episodes = load_all(train_paths + [val_path], cfg, tolerance, min_steps, task, progress)
+    data_info = data_summary(episodes)  # action topic of every episode, duplicates dropped
+    if log:
+        for line in data_log_lines(episodes):
+            print(f'exact train: {line}', file=sys.stderr)
+    train_set = EpisodeDataset(episodes[:-1], cfg, normalizer=ckpt.normalizer if ckpt is not None else None)
+    val_set = EpisodeDataset(episodes[-1:], cfg, normalizer=train_set.normalizer)
+    if cfg.drop_pauses and log:
+        total = len(train_set) + train_set.dropped_pause_steps + train_set.trimmed_hold_steps
+        print(f'exact train: drop_pauses: trained without {train_set.dropped_pause_steps} of {total} steps '
+              f'(operator pauses); validation without {val_set.dropped_pause_steps}', file=sys.stderr)
+    if cfg.final_hold_keep is not None and log:
+        print(f'exact train: final_hold_keep {cfg.final_hold_keep}: trained without {train_set.trimmed_hold_steps} '
+              f'steps of final holds; validation without {val_set.trimmed_hold_steps}', file=sys.stderr)
+    return TrainData(train_set, val_set, data_info, time.perf_counter() - load_start)
+
+
+def build_model(cfg: PolicyConfig, ckpt: Checkpoint | None, device: torch.device,
+                dist_info: _Dist | None = None) -> ModelParts:
+    """The model stage: initial weights from ``cfg.seed`` (or the checkpoint's), the optimiser (and its state),
+    the loss as a module, wrapped in DDP with several ranks; the digests of every rank's initial weights."""
+    dist_info = dist_info or _Dist()
+    torch.manual_seed(cfg.seed)
+    model = build_act(cfg)
+    if ckpt is not None:
+        model.load_state_dict(ckpt.model.state_dict())
+    initial_digest = weight_digest(model)
+    optimizer = build_optimizer(model, cfg)
+    if ckpt is not None:
+        optimizer.load_state_dict(ckpt.optimizer_state)
+    net: torch.nn.Module = _LossModule(model)
+    if dist_info.world > 1:
+        # 1x1-conv weights (C, D, 1, 1) get gradients whose size-1 dims have other strides: same memory
+        # layout, a spurious performance warning of the reducer
+        warnings.filterwarnings('ignore', message='Grad strides do not match bucket view strides')
+        net = DistributedDataParallel(net, device_ids=[dist_info.local_rank] if device.type == 'cuda' else None)
+    return ModelParts(model, optimizer, net, _gather(initial_digest, dist_info))
+
+
+def train_loop(plan: RunPlan, data: TrainData, parts: ModelParts, history: History, files: RunFiles,
+               dist_info: _Dist, device: torch.device, task: str, progress: bool = False) -> LoopResult:
+    """The optimisation loop from ``plan.start_step`` to ``plan.total_steps``: batches of the rank's shard, one
+    seeded step each, validation, ``best.pt`` and ``checkpoint.pt`` on rank 0; an interrupted loop saves what it
+    trained (resumable)."""
+    cfg = plan.cfg
+    sampler = DistributedSampler(data.train_set, num_replicas=dist_info.world, rank=dist_info.rank, shuffle=True,
+                                 seed=cfg.seed, drop_last=False)
+    per_rank = sampler.num_samples
+    batch_size = min(cfg.batch_size, per_rank)
+    if batch_size < cfg.batch_size and dist_info.main:
+        print(f'exact train: only {per_rank} training samples per process; batch {batch_size} instead of '
+              f'{cfg.batch_size}', file=sys.stderr)
+    batches_per_epoch = per_rank // batch_size
+    epoch, order = -1, []
+    result = LoopResult(batch_size, 0.0, {})
+    saved_step = plan.start_step
+    parts.model.train()
+    bar = tqdm(total=plan.total_steps, initial=plan.start_step, unit='step', desc=f'train {task}',
+               disable=not progress, dynamic_ncols=True)
     try:
-        local_world = int(os.environ.get('LOCAL_WORLD_SIZE', dist_info.world))
-        if threads is None:
-            threads = max(1, _available_cores() // max(1, local_world))
-        torch.set_num_threads(int(threads))
-        if deterministic:
-            torch.use_deterministic_algorithms(True, warn_only=True)
-            torch.backends.cudnn.deterministic = True
-            torch.backends.cudnn.benchmark = False
-            os.environ.setdefault('CUBLAS_WORKSPACE_CONFIG', ':4096:8')
-        random.seed(cfg.seed)
-        np.random.seed(cfg.seed % 2**32)
-        torch.manual_seed(cfg.seed)
-        device = torch.device(cfg.device)
-        if dist_info.main:
-            for note in notes:
-                print(f'exact train: {note}', file=sys.stderr)
-
-        # --- data --------------------------------------------------------------------------------------
-        load_start = time.perf_counter()
-        if ckpt is not None and val_episode is None:
-            val_episode = ckpt.extra.get('val_episode')
-        train_paths, val_path = ds_mod.split_episodes(data, val_episode)
-        if ckpt is not None:
-            want = list(ckpt.extra.get('train_episodes', []))
-            have = [p.name for p in train_paths]
-            if want != have:
-                raise CheckpointError(f'{resume}: checkpoint was trained on episodes {want} (held out '
-                                      f'{ckpt.extra.get("val_episode")!r}); the data gives {have} (held out '
-                                      f'{val_path.name!r})')
-        episodes = ds_mod.load_all(train_paths + [val_path], cfg, tolerance, min_steps, task, progress)
-        data_info = ds_mod.data_summary(episodes)  # action topic of every episode, duplicates dropped
-        if dist_info.main:
-            for line in ds_mod.data_log_lines(episodes):
-                print(f'exact train: {line}', file=sys.stderr)
-        train_set = ds_mod.EpisodeDataset(episodes[:-1], cfg,
-                                          normalizer=ckpt.normalizer if ckpt is not None else None)
-        val_set = ds_mod.EpisodeDataset(episodes[-1:], cfg, normalizer=train_set.normalizer)
-        if cfg.drop_pauses and dist_info.rank == 0:
-            total = len(train_set) + train_set.dropped_pause_steps + train_set.trimmed_hold_steps
-            print(f'exact train: drop_pauses: trained without {train_set.dropped_pause_steps} of {total} steps '
-                  f'(operator pauses); validation without {val_set.dropped_pause_steps}', file=sys.stderr)
-        if cfg.final_hold_keep is not None and dist_info.rank == 0:
-            print(f'exact train: final_hold_keep {cfg.final_hold_keep}: trained without {train_set.trimmed_hold_steps} '
-                  f'steps of final holds; validation without {val_set.trimmed_hold_steps}', file=sys.stderr)
-        del episodes
-        load_time = time.perf_counter() - load_start
-
-        # --- model, optimiser ---------------------------------------------------------------------------
-        from exact.policy import augment
-        from exact.policy.act import build_act, build_optimizer
-
-        torch.manual_seed(cfg.seed)
-        model = build_act(cfg)
-        if ckpt is not None:
-            model.load_state_dict(ckpt.model.state_dict())
-        initial_digest = weight_digest(model)
-        optimizer = build_optimizer(model, cfg)
-        if ckpt is not None:
-            optimizer.load_state_dict(ckpt.optimizer_state)
-        net: torch.nn.Module = _loss_module(model)
-        if dist_info.world > 1:
-            import warnings
-
-            from torch.nn.parallel import DistributedDataParallel
-
-            # 1x1-conv weights (C, D, 1, 1) get gradients whose size-1 dims have other strides: same memory
-            # layout, a spurious performance warning of the reducer
-            warnings.filterwarnings('ignore', message='Grad strides do not match bucket view strides')
-            net = DistributedDataParallel(net, device_ids=[dist_info.local_rank] if device.type == 'cuda' else None)
-        initial_digests = _gather(initial_digest, dist_info)
-
-        # --- state carried across resumes ---------------------------------------------------------------
-        extra = ckpt.extra if ckpt is not None else {}
-        history = {k: list(v) for k, v in extra.get('history', {}).items()} or \
-            {'step': [], 'loss': [], 'l1': [], 'kl': []}
-        val_history = {k: list(v) for k, v in extra.get('val_history', {}).items()} or {'step': [], 'l1': []}
-        best_val = float(extra.get('best_val_l1', math.inf))
-        best_step = int(extra.get('best_step', -1))
-        del ckpt
-
-        info = {'task': task, 'train_episodes': train_set.names, 'val_episode': val_set.names[0],
-                'seed': cfg.seed, 'world_size': dist_info.world}
-        ckpt_path, best_path = out_dir / 'checkpoint.pt', out_dir / 'best.pt'
-        revision = source_revision() if dist_info.main else 'unknown'
-        if dist_info.main:
-            out_dir.mkdir(parents=True, exist_ok=True)
-            save_policy_config(out_dir / 'config.yaml', cfg)
-
-        def checkpoint_extra() -> dict[str, Any]:
-            return {**info, 'history': history, 'val_history': val_history, 'best_val_l1': best_val,
-                    'best_step': best_step}
-
-        # --- loop --------------------------------------------------------------------------------------
-        from torch.utils.data.distributed import DistributedSampler
-        from tqdm import tqdm
-
-        sampler = DistributedSampler(train_set, num_replicas=dist_info.world, rank=dist_info.rank, shuffle=True,
-                                     seed=cfg.seed, drop_last=False)
-        per_rank = sampler.num_samples
-        batch_size = min(cfg.batch_size, per_rank)
-        if batch_size < cfg.batch_size and dist_info.main:
-            print(f'exact train: only {per_rank} training samples per process; batch {batch_size} instead of '
-                  f'{cfg.batch_size}', file=sys.stderr)
-        batches_per_epoch = per_rank // batch_size
-        epoch, order = -1, []
-        step_time = 0.0
-        last_val: dict[str, Any] = {}
-        saved_step = start_step
-        model.train()
-        bar = tqdm(total=total_steps, initial=start_step, unit='step', desc=f'train {task}', disable=not progress,
-                   dynamic_ncols=True)
-        try:
-            for step in range(start_step, total_steps):
-                t0 = time.perf_counter()
-                e, j = divmod(step, batches_per_epoch)
-                if e != epoch:
-                    sampler.set_epoch(e)
-                    epoch, order = e, list(sampler)
-                batch = train_set.batch(order[j * batch_size:(j + 1) * batch_size])
-                torch.manual_seed(step_seed(cfg.seed, step, dist_info.rank))
-                state = batch['state'].to(device, non_blocking=True)
-                images = _images(batch['images'].to(device, non_blocking=True))
-                if cfg.augment_shift:
-                    images = augment.random_shift(images, cfg.augment_shift)
-                if cfg.augment_state_noise:
-                    state = augment.state_noise(state, cfg.augment_state_noise)
-                actions = batch['actions'].to(device, non_blocking=True)
-                pad = batch['action_is_pad'].to(device, non_blocking=True)
-                terms = net(state, images, actions, pad)
-                optimizer.zero_grad(set_to_none=True)
-                terms['loss'].backward()
-                if cfg.grad_clip_norm > 0:
-                    torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip_norm)
-                optimizer.step()
-                logged = torch.stack([terms['loss'].detach(), terms['l1'].detach(), terms['kl'].detach()]).float()
-                if dist_info.world > 1:
-                    import torch.distributed as dist
-
-                    dist.all_reduce(logged)
-                    logged /= dist_info.world
-                loss, l1, kl = (float(v) for v in logged.cpu())
-                step_time += time.perf_counter() - t0
-                done = step + 1
-                for key, value in (('step', done), ('loss', loss), ('l1', l1), ('kl', kl)):
-                    history[key].append(value)
-                if not all(math.isfinite(v) for v in (loss, l1, kl)):
-                    raise FloatingPointError(f'step {done}: loss {loss}, L1 {l1}, KL {kl} (lower lr, set '
-                                             'grad_clip_norm)')
-                if dist_info.main:
-                    if done % val_every == 0 or done == total_steps:
-                        last_val = evaluate(model, val_set, device, max(VAL_BATCH, cfg.batch_size))
-                        val_history['step'].append(done)
-                        val_history['l1'].append(last_val['l1'])
-                        if last_val['l1'] < best_val:
-                            best_val, best_step = last_val['l1'], done
-                            _save(best_path, model, train_set.normalizer, done, None, checkpoint_extra(), revision)
-                    if done % checkpoint_every == 0 or done == total_steps:
-                        _save(ckpt_path, model, train_set.normalizer, done, optimizer, checkpoint_extra(), revision)
-                        saved_step = done
-                        plot_loss_curve(out_dir / 'loss_curve.png', history, val_history, task, cfg.kl_weight)
-                    post = {'loss': f'{loss:.4f}', 'L1': f'{l1:.4f}', 'KL': f'{kl:.4f}'}
-                    if val_history['l1']:
-                        post['val'] = f'{val_history["l1"][-1]:.4f}'
-                    bar.set_postfix(post, refresh=False)
-                bar.update(1)
-        except KeyboardInterrupt:
-            done = len(history['step']) and history['step'][-1]
-            if dist_info.main and done > saved_step:  # keep what was trained: resumable from here
-                _save(ckpt_path, model, train_set.normalizer, done, optimizer, checkpoint_extra(), revision)
-                print(f'exact train: interrupted; step {done} saved in {ckpt_path} (continue with --resume)',
-                      file=sys.stderr)
-            raise
-        finally:
-            bar.close()
-
-        # --- wrap up -----------------------------------------------------------------------------------
-        digest = weight_digest(model)
-        digests = _gather(digest, dist_info)
-        run_steps = total_steps - start_step
-        samples = run_steps * batch_size * dist_info.world
-        window = min(FINAL_WINDOW, len(history['loss']))
-        first = min(10, len(history['loss']))
-        metrics: dict[str, Any] = {
-            'rank': dist_info.rank, 'task': task, 'steps': total_steps, 'start_step': start_step,
-            'world_size': dist_info.world, 'batch_size': batch_size, 'global_batch_size': batch_size * dist_info.world,
-            'image_streams': list(cfg.image_streams), 'image_size': [cfg.image_height, cfg.image_width],
-            'action_mode': cfg.action_mode, 'train_episodes': train_set.names, 'val_episode': val_set.names[0],
-            'train_samples': len(train_set), 'val_samples': len(val_set), **data_info,
-            'dropped_pause_steps': {'train': train_set.dropped_pause_steps, 'val': val_set.dropped_pause_steps},
-            'trimmed_hold_steps': {'train': train_set.trimmed_hold_steps, 'val': val_set.trimmed_hold_steps},
-            'image_cache_mib': (train_set.image_bytes + val_set.image_bytes) / 2**20,
-            'first': {k: float(np.mean(history[k][:first])) for k in ('loss', 'l1', 'kl')},
-            'final': {k: float(np.mean(history[k][-window:])) for k in ('loss', 'l1', 'kl')},
-            'final_window_steps': window,
-            'val_l1': float(val_history['l1'][-1]) if val_history['l1'] else math.nan,
-            'val_l1_per_joint': last_val.get('l1_per_joint'), 'val_l1_unit': last_val.get('unit'),
-            'best_val_l1': best_val, 'best_step': best_step,
-            'wall_time_s': time.perf_counter() - wall_start, 'load_time_s': load_time, 'train_time_s': step_time,
-            'samples_per_s': samples / step_time if step_time > 0 else math.nan,
-            'steps_per_s': run_steps / step_time if step_time > 0 else math.nan,
-            'threads': torch.get_num_threads(), 'device': str(device), 'revision': revision,
-            'weight_sha256': digest, 'initial_weight_sha256': initial_digests, 'rank_weight_sha256': digests,
-            'ranks_in_sync': len(set(digests)) == 1 and len(set(initial_digests)) == 1,
-            'resumed_from': str(resume) if resume is not None else None,
-            'seed': cfg.seed, 'val_every': val_every, 'checkpoint_every': checkpoint_every,
-        }
-        if dist_info.main:
-            (out_dir / 'metrics.json').write_text(json.dumps(_json_safe(metrics), indent=2) + '\n')
-        if not metrics['ranks_in_sync']:
-            raise RuntimeError(f'data-parallel ranks diverged: weight digests {digests} (initial {initial_digests})')
-        return TrainResult(out_dir, ckpt_path, best_path if best_path.exists() else None, metrics)
+        for step in range(plan.start_step, plan.total_steps):
+            t0 = time.perf_counter()
+            e, j = divmod(step, batches_per_epoch)
+            if e != epoch:
+                sampler.set_epoch(e)
+                epoch, order = e, list(sampler)
+            batch = data.train_set.batch(order[j * batch_size:(j + 1) * batch_size])
+            torch.manual_seed(step_seed(cfg.seed, step, dist_info.rank))
+            loss, l1, kl = train_step(parts, batch, cfg, device, dist_info.world)
+            result.step_time += time.perf_counter() - t0
+            done = step + 1
+            for key, value in (('step', done), ('loss', loss), ('l1', l1), ('kl', kl)):
+                history.history[key].append(value)
+            if not all(math.isfinite(v) for v in (loss, l1, kl)):
+                raise FloatingPointError(f'step {done}: loss {loss}, L1 {l1}, KL {kl} (lower lr, set '
+                                         'grad_clip_norm)')
+            if dist_info.main:
+                if done % plan.val_every == 0 or done == plan.total_steps:
+                    result.last_val = evaluate(parts.model, data.val_set, device, max(VAL_BATCH, cfg.batch_size))
+                    history.val_history['step'].append(done)
+                    history.val_history['l1'].append(result.last_val['l1'])
+                    if result.last_val['l1'] < history.best_val:
+                        history.best_val, history.best_step = result.last_val['l1'], done
+                        files.save(files.best, parts.model, data, done, None, history)
+                if done % plan.checkpoint_every == 0 or done == plan.total_steps:
+                    files.save(files.checkpoint, parts.model, data, done, parts.optimizer, history)
+                    saved_step = done
+                    plot_loss_curve(files.out_dir / 'loss_curve.png', history.history, history.val_history, task,
+                                    cfg.kl_weight)
+                post = {'loss': f'{loss:.4f}', 'L1': f'{l1:.4f}', 'KL': f'{kl:.4f}'}
+                if history.val_history['l1']:
+                    post['val'] = f'{history.val_history["l1"][-1]:.4f}'
+                bar.set_postfix(post, refresh=False)
+            bar.update(1)
+    except KeyboardInterrupt:
+        done = len(history.history['step']) and history.history['step'][-1]
+        if dist_info.main and done > saved_step:  # keep what was trained: resumable from here
+            files.save(files.checkpoint, parts.model, data, done, parts.optimizer, history)
+            print(f'exact train: interrupted; step {done} saved in {files.checkpoint} (continue with --resume)',
+                  file=sys.stderr)
+        raise
     finally:
-        if dist_info.created:
-            import torch.distributed as dist
+        bar.close()
+    return result
 
-            dist.destroy_process_group()
+
+def train_step(parts: ModelParts, batch: dict[str, torch.Tensor], cfg: PolicyConfig, device: torch.device,
+               world: int = 1) -> tuple[float, float, float]:
+    """One optimisation step on ``batch`` (augmented as configured; the caller seeds the generator) -> the loss, L1
+    and KL of the step (averaged over the ranks)."""
+    state = batch['state'].to(device, non_blocking=True)
+    images = images_to_tensor(batch['images'].to(device, non_blocking=True))  # (B, N, 3, H, W) float
+    if cfg.augment_shift:
+        images = random_shift(images, cfg.augment_shift)
+    if cfg.augment_state_noise:
+        state = state_noise(state, cfg.augment_state_noise)
+    actions = batch['actions'].to(device, non_blocking=True)
+    pad = batch['action_is_pad'].to(device, non_blocking=True)
+    terms = parts.net(state, images, actions, pad)
+    parts.optimizer.zero_grad(set_to_none=True)
+    terms['loss'].backward()
+    if cfg.grad_clip_norm > 0:
+        torch.nn.utils.clip_grad_norm_(parts.model.parameters(), cfg.grad_clip_norm)
+    parts.optimizer.step()
+    logged = torch.stack([terms['loss'].detach(), terms['l1'].detach(), terms['kl'].detach()]).float()
+    if world > 1:
+        dist.all_reduce(logged)
+        logged /= world
+    loss, l1, kl = (float(v) for v in logged.cpu())
+    return loss, l1, kl
+
+
+def train_metrics(plan: RunPlan, data: TrainData, parts: ModelParts, history: History, loop: LoopResult,
+                  dist_info: _Dist, device: torch.device, task: str, *, revision: str,
+                  wall_start: float) -> dict[str, Any]:
+    """The metrics stage: what ``metrics.json`` holds (losses, validation, timing, data, digests of every rank)."""
+    cfg, train_set, val_set = plan.cfg, data.train_set, data.val_set
+    digest = weight_digest(parts.model)
+    digests = _gather(digest, dist_info)
+    run_steps = plan.total_steps - plan.start_step
+    samples = run_steps * loop.batch_size * dist_info.world
+    losses, val_history = history.history, history.val_history
+    window = min(FINAL_WINDOW, len(losses['loss']))
+    first = min(10, len(losses['loss']))
+    step_time = loop.step_time
+    return {
+        'rank': dist_info.rank, 'task': task, 'steps': plan.total_steps, 'start_step': plan.start_step,
+        'world_size': dist_info.world, 'batch_size': loop.batch_size,
+        'global_batch_size': loop.batch_size * dist_info.world,
+        'image_streams': list(cfg.image_streams), 'image_size': [cfg.image_height, cfg.image_width],
+        'action_mode': cfg.action_mode, 'train_episodes': train_set.names, 'val_episode': val_set.names[0],
+        'train_samples': len(train_set), 'val_samples': len(val_set), **data.info,
+        'dropped_pause_steps': {'train': train_set.dropped_pause_steps, 'val': val_set.dropped_pause_steps},
+        'trimmed_hold_steps': {'train': train_set.trimmed_hold_steps, 'val': val_set.trimmed_hold_steps},
+        'image_cache_mib': (train_set.image_bytes + val_set.image_bytes) / 2**20,
+        'first': {k: float(np.mean(losses[k][:first])) for k in ('loss', 'l1', 'kl')},
+        'final': {k: float(np.mean(losses[k][-window:])) for k in ('loss', 'l1', 'kl')},
+        'final_window_steps': window,
+        'val_l1': float(val_history['l1'][-1]) if val_history['l1'] else math.nan,
+        'val_l1_per_joint': loop.last_val.get('l1_per_joint'), 'val_l1_unit': loop.last_val.get('unit'),
+        'best_val_l1': history.best_val, 'best_step': history.best_step,
+        'wall_time_s': time.perf_counter() - wall_start, 'load_time_s': data.load_time, 'train_time_s': step_time,
+        'samples_per_s': samples / step_time if step_time > 0 else math.nan,
+        'steps_per_s': run_steps / step_time if step_time > 0 else math.nan,
+        'threads': torch.get_num_threads(), 'device': str(device), 'revision': revision,
+        'weight_sha256': digest, 'initial_weight_sha256': parts.initial_digests, 'rank_weight_sha256': digests,
+        'ranks_in_sync': len(set(digests)) == 1 and len(set(parts.initial_digests)) == 1,
+        'resumed_from': str(plan.resume) if plan.resume is not None else None,
+        'seed': cfg.seed, 'val_every': plan.val_every, 'checkpoint_every': plan.checkpoint_every,
+    }
+
+
+# ----------------------------------------------------------------------------------------------------------
+# validation, plots, seeds, digests
 
 
 def evaluate(model: ACT, dataset: EpisodeDataset, device: torch.device | str,
@@ -477,8 +513,6 @@ def evaluate(model: ACT, dataset: EpisodeDataset, device: torch.device | str,
     Returns 'l1' (normalised, the mean over all valid elements: the same quantity as the training L1),
     'l1_per_joint' (per action dimension, in data units) and 'unit' ('counts' or 'rad').
     """
-    import torch
-
     was_training = model.training
     model.eval()
     sums = torch.zeros(dataset.config.action_dim, dtype=torch.float64)
@@ -487,7 +521,7 @@ def evaluate(model: ACT, dataset: EpisodeDataset, device: torch.device | str,
         with torch.no_grad():
             for start in range(0, len(dataset), batch_size):
                 batch = dataset.batch(range(start, min(start + batch_size, len(dataset))))
-                pred = model(batch['state'].to(device), _images(batch['images'].to(device))).actions.cpu()
+                pred = model(batch['state'].to(device), images_to_tensor(batch['images'].to(device))).actions.cpu()
                 keep = (~batch['action_is_pad'])[..., None].to(pred.dtype)  # (B, K, 1)
                 sums += ((pred - batch['actions']).abs() * keep).sum(dim=(0, 1)).double()
                 valid += int(keep.sum())
@@ -501,15 +535,10 @@ def evaluate(model: ACT, dataset: EpisodeDataset, device: torch.device | str,
 
 def plot_loss_curve(path: str | Path, history: dict[str, list], val_history: dict[str, list], title: str = '',
                     kl_weight: float | None = None) -> Path:
-    """PNG of the training loss, L1, KL and the validation L1 against the step (matplotlib Agg)."""
-    import matplotlib
-
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
-    import numpy as np
-
+    """PNG of the training loss, L1, KL and the validation L1 against the step (matplotlib, no pyplot state)."""
     steps = np.asarray(history['step'])
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
+    fig = Figure(figsize=(13, 3.6))
+    axes = fig.subplots(1, 3)
     beta = 'beta' if kl_weight is None else f'{kl_weight:g}'
     for ax, key, label in ((axes[0], 'loss', f'loss = L1 + {beta} KL'), (axes[1], 'l1', 'L1 (normalised)'),
                            (axes[2], 'kl', 'KL')):
@@ -532,22 +561,17 @@ def plot_loss_curve(path: str | Path, history: dict[str, list], val_history: dic
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=90)
-    plt.close(fig)
     return path
 
 
 def step_seed(seed: int, step: int, rank: int = 0) -> int:
     """Seed of the torch generator at optimisation ``step`` on ``rank`` (a hash of the three; 63 bits)."""
-    import numpy as np
-
     hi, lo = np.random.SeedSequence([seed % 2**32, seed // 2**32, step, rank]).generate_state(2)
     return (int(hi) << 32 | int(lo)) & (2**63 - 1)
 
 
 def weight_digest(model: torch.nn.Module) -> str:
     """SHA-256 of all parameters and buffers (state-dict order, CPU bytes): equal digests = identical weights."""
-    import torch
-
     sha = hashlib.sha256()
     for name, tensor in model.state_dict().items():
         sha.update(name.encode())
@@ -559,38 +583,42 @@ def weight_digest(model: torch.nn.Module) -> str:
 # helpers
 
 
-def _loss_module(model: ACT) -> torch.nn.Module:
+class _LossModule(torch.nn.Module):
     """``ACT.loss`` as a module's ``forward``, so that DDP's gradient synchronisation sees the call."""
-    import torch
 
-    class LossModule(torch.nn.Module):
-        def __init__(self, act: ACT) -> None:
-            super().__init__()
-            self.model = act
+    def __init__(self, act: ACT) -> None:
+        super().__init__()
+        self.model = act
 
-        def forward(self, state: torch.Tensor, images: torch.Tensor, actions: torch.Tensor,
-                    action_is_pad: torch.Tensor) -> dict[str, torch.Tensor]:
-            return self.model.loss(state, images, actions, action_is_pad)
-
-    return LossModule(model)
+    def forward(self, state: torch.Tensor, images: torch.Tensor, actions: torch.Tensor,
+                action_is_pad: torch.Tensor) -> dict[str, torch.Tensor]:
+        return self.model.loss(state, images, actions, action_is_pad)
 
 
-def _images(pixels: torch.Tensor) -> torch.Tensor:
-    from exact.policy.normalize import images_to_tensor
-
-    return images_to_tensor(pixels)  # (B, N, 3, H, W) float
-
-
-def _save(path: Path, model: ACT, normalizer: Normalizer, step: int, optimizer: torch.optim.Optimizer | None,
-          extra: dict[str, Any], revision: str) -> None:
-    from exact.policy.checkpoint import save_checkpoint
-
-    save_checkpoint(path, model, normalizer, step=step, optimizer=optimizer, extra=extra, revision=revision)
+def _resume_config(ckpt: Checkpoint, config: PolicyConfig | str | Path | None, task: str, resume: str | Path, *,
+                   seed: int | None, streams: Sequence[str] | None, action_mode: str | None) -> PolicyConfig:
+    """The config of a resumed run: the checkpoint's (only ``RESUME_MUTABLE`` may differ from what is given)."""
+    if ckpt.optimizer_state is None:
+        raise CheckpointError(f'{resume}: checkpoint has no optimizer state (best.pt?); resume from checkpoint.pt')
+    have_task = ckpt.extra.get('task')
+    if have_task != task:
+        raise CheckpointError(f'{resume}: checkpoint was trained for task {have_task!r}, not {task!r}')
+    cfg = ckpt.config
+    if config is not None:
+        given = config if isinstance(config, PolicyConfig) else load_policy_config(config)
+        given, _ = resolve_task_config(given, task, streams, action_mode)
+        given = given.replace(seed=seed) if seed is not None else given
+        _check_resume_config(cfg, given, resume)
+        cfg = cfg.replace(device=given.device)
+    elif seed is not None and seed != cfg.seed:
+        raise CheckpointError(f'{resume}: checkpoint was trained with seed {cfg.seed}, not {seed}')
+    if streams is not None or action_mode is not None:
+        check, _ = resolve_task_config(cfg, task, streams, action_mode)
+        _check_resume_config(cfg, check, resume)
+    return cfg
 
 
 def _check_resume_config(have: PolicyConfig, given: PolicyConfig, where: str | Path) -> None:
-    from exact.policy.checkpoint import CheckpointError
-
     diffs = []
     for f in dataclasses.fields(have):
         if f.name in RESUME_MUTABLE:
@@ -608,9 +636,6 @@ def _init_distributed(cfg: PolicyConfig) -> _Dist:
     world = int(os.environ.get('WORLD_SIZE', '1'))
     if world <= 1:
         return _Dist()
-    import torch
-    import torch.distributed as dist
-
     rank = int(os.environ['RANK'])
     local_rank = int(os.environ.get('LOCAL_RANK', '0'))
     cuda = cfg.device.startswith('cuda')
@@ -626,8 +651,6 @@ def _init_distributed(cfg: PolicyConfig) -> _Dist:
 def _gather(value: str, info: _Dist) -> list[str]:
     if info.world <= 1:
         return [value]
-    import torch.distributed as dist
-
     out: list[Any] = [None] * info.world
     dist.all_gather_object(out, value)
     return [str(v) for v in out]
@@ -640,22 +663,7 @@ def _available_cores() -> int:
         return os.cpu_count() or 1
 
 
-def _json_safe(value: Any) -> Any:
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_safe(v) for v in value]
-    return value
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m exact.policy.train`` (what ``torchrun -m`` runs): the options of ``exact train``."""
-    parser = argparse.ArgumentParser(prog='exact train', description=__doc__.strip().splitlines()[0])
-    add_arguments(parser)
-    return run(parser.parse_args(argv))
-
-
-if __name__ == '__main__':
-    sys.exit(main())
+__all__ = ['FINAL_WINDOW', 'RESUME_MUTABLE', 'VAL_BATCH', 'History', 'LoopResult', 'ModelParts', 'RunFiles',
+           'RunPlan', 'TrainData', 'TrainResult', 'build_model', 'evaluate', 'load_data', 'plan_run',
+           'plot_loss_curve', 'setup_process', 'step_seed', 'train', 'train_loop', 'train_metrics', 'train_step',
+           'weight_digest']
