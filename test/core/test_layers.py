@@ -35,8 +35,6 @@ LAYERS: dict[str, int] = {
 MAX_FUNCTION_LINES = 120
 #: Functions allowed to stay longer, each with its reason (keep this list short).
 LONG_FUNCTIONS: dict[str, str] = {
-    'policy/train.py:train': 'being cut into stages (issue 17)',
-    'policy/evaluate.py:evaluate': 'being cut into stages (issue 17)',
     'workbench/data.py:load_bag': 'being cut into stages (issue 17)',
 }
 
@@ -79,9 +77,9 @@ def test_imports_flow_down_the_layers():
 
 
 def test_the_layer_check_sees_a_wrong_import(tmp_path):
-    tree = ast.parse('from exact.policy.act import build_act\nimport exact.sim.excavator\n')
+    tree = ast.parse('from exact.policy.model.act import build_act\nimport exact.sim.excavator\n')
     found = [m for _, m in _imports(tree)]
-    assert found == ['exact.policy.act', 'exact.sim.excavator']
+    assert found == ['exact.policy.model.act', 'exact.sim.excavator']
     assert LAYERS['policy'] > LAYERS['bridge']  # so a bridge module importing exact.policy would be listed
 
 
