@@ -33,6 +33,17 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 
+def cpu() -> str:
+    """The machine the numbers come from: CPU model, cores, load average (e.g. 'AMD EPYC, 2 cores, load 1.2')."""
+    name = 'unknown CPU'
+    try:
+        name = next(line.split(':', 1)[1].strip() for line in Path('/proc/cpuinfo').read_text().splitlines()
+                    if line.startswith('model name'))
+    except (OSError, StopIteration):
+        pass
+    return f'{name}, {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}'
+
+
 def bench(data: str | None) -> int:
     from exact.workbench import diagnose, fit_model, load_dataset
 
@@ -56,17 +67,18 @@ def bench(data: str | None) -> int:
     s = ds.summary()
     print(f'loaded {s["bags"]} bags, {ds.samples()} samples ({s["fit"]["samples"]} fit, {s["heldout"]["samples"]} '
           f'held out) in {t_load:.2f} s')
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     fitted = fit_model('linear', ds)
     t_fit = time.perf_counter() - t0
     t0 = time.perf_counter()
     diag = diagnose(ds, fitted.model)
     t_diag = time.perf_counter() - t0
+    c_all = time.process_time() - c0  # CPU time: what a shared machine's load does not inflate
     n_cand = len({c.effect for jd in diag.joints for c in jd.candidates})
     print(diag.format())
     print()
     print(f'fit (linear): {t_fit:.2f} s; diagnose with {n_cand} candidate effects x 4 joints: {t_diag:.2f} s; '
-          f'fit + diagnose: {t_fit + t_diag:.2f} s (aim < 10 s)')
+          f'fit + diagnose: {t_fit + t_diag:.2f} s (aim < 10 s; CPU time {c_all:.2f} s) on {cpu()}')
     if tmp is not None:
         import shutil
 
@@ -130,7 +142,7 @@ def must_show(draws: int, seed0: int, effects: list[str]) -> int:
     print('\nsummary:')
     for line in summary:
         print('  ' + line)
-    print(f'must-show total {time.perf_counter() - t_all:.0f} s')
+    print(f'must-show total {time.perf_counter() - t_all:.0f} s on {cpu()}')
     return 0
 
 

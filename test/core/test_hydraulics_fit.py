@@ -1,11 +1,12 @@
-"""exact.hydraulics.fit: Eq. 1 recovered from simulated data; generic parameter fits; delay sweep; speed."""
+"""exact.hydraulics.fit: Eq. 1 recovered from simulated data; the fitting engine; generic parameter fits; delay
+sweep; speed."""
 
 import time
 
 import numpy as np
 import pytest
 
-from exact.constants import NEUTRAL
+from exact.constants import JOINT_NAMES, NEUTRAL
 from exact.hydraulics import (
     PAPER_COEFFS,
     DeadZone,
@@ -20,6 +21,7 @@ from exact.hydraulics import (
     rmse,
     sweep_param,
 )
+from exact.hydraulics.fit import least_squares
 
 A = np.array([PAPER_COEFFS[j][0] for j in PAPER_COEFFS])
 B = np.array([PAPER_COEFFS[j][1] for j in PAPER_COEFFS])
@@ -45,6 +47,32 @@ def test_fit_linear_recovers_eq1_from_simulated_measurements():
     np.testing.assert_allclose(a_s, a / 0.1, rtol=1e-12)
     with pytest.raises(ValueError, match="joint 'swing'.*does not vary"):
         fit_linear(np.full((10, 4), 8190.0), np.zeros((10, 4)))
+
+
+def test_engine_block_jacobian_matches_dense_with_fewer_evaluations_and_stops_at_bounds():
+    truth = ValveModel(paper_base('rad_per_s'), [DeadZone({'boom': {'width': 0.0}, 'stick': {'width': 0.2}})])
+    valve = random_valves(1200, seed=6)
+    qdot = truth.predict_velocity(valve)
+    start = truth.copy()
+    start.set_params({'dead_zone.boom.width': 0.1, 'dead_zone.stick.width': 0.1})
+    start.set_params(truth.get_params('base.*') * 1.2, 'base.*')
+    names = start.param_names('*')
+    calls = []
+
+    def residual(m):  # (N, 4): one column per joint
+        calls.append(1)
+        return m.predict_velocity(valve) - qdot
+
+    dense = least_squares(start, names, residual)
+    n_dense = len(calls)
+    calls.clear()
+    block = least_squares(start, names, residual, columns=[JOINT_NAMES.index(n.split('.')[1]) for n in names])
+    assert len(calls) < n_dense / 2  # a Jacobian costs 3 evaluations (stick's a, b, width) instead of 10
+    for sol in (dense, block):
+        assert sol.success and sol.cost < 1e-20
+        np.testing.assert_allclose(sol.model.get_params(names), truth.get_params(names), rtol=1e-6, atol=1e-12)
+        assert sol.model.params()['dead_zone.boom.width'] == 0.0  # at its lower bound, exactly
+    assert start.params()['dead_zone.stick.width'] == 0.1  # the start model is unchanged
 
 
 def test_fit_params_recovers_base_gains_and_offsets():

@@ -9,7 +9,7 @@ from exact.config import ConfigError
 from exact.hydraulics import PAPER_COEFFS, load_model
 from exact.workbench import compare, diagnose, fit_model, load_dataset, parse_spec
 from exact.workbench.cli import main as model_cli
-from exact.workbench.metrics import Metrics, free_run
+from exact.workbench.metrics import Metrics, evaluate, free_run
 from exact.workbench.scenarios import record
 
 A = np.array([PAPER_COEFFS[j] for j in PAPER_COEFFS])  # (4, 2): a, b per joint
@@ -70,6 +70,21 @@ def test_metrics_definitions_and_free_run_limits(linear_ds):
     lo, hi = seg.q.min(axis=0) + 0.01, seg.q.max(axis=0) - 0.01
     clamped = free_run(model, seg, (lo, hi))
     assert np.all(clamped >= lo - 1e-12) and np.all(clamped <= hi + 1e-12)
+
+
+def test_one_data_object_for_fits_and_scores(linear_ds):
+    held = linear_ds.view('heldout')
+    assert linear_ds.view('heldout') is held and linear_ds.view('fit') is not held  # each made once
+    assert [s.name for s in held.segments] == [s.name for s in linear_ds.heldout] and held.limits is linear_ds.limits
+    model = parse_spec('paper_linear').model
+    ev = evaluate(model, held)  # free run and one step on the same segments
+    np.testing.assert_array_equal(ev.free_run.rmse, evaluate(model, linear_ds).free_run.rmse)  # a Dataset: held out
+    assert [t[0] for t in ev.traces] == [s.name for s in held.segments]
+    np.testing.assert_array_equal(ev.one_step.n, held.w.sum(axis=0))
+    on_fit = evaluate(model, linear_ds.view('fit'))
+    assert not np.array_equal(on_fit.free_run.rmse, ev.free_run.rmse)
+    a, b = fit_model('linear', linear_ds), fit_model('linear', linear_ds.view('fit'))
+    assert a.model == b.model
 
 
 def test_compare_side_by_side(linear_ds):

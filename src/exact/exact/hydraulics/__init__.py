@@ -23,8 +23,9 @@ Quick use::
 
 Fitting: every parameter has a name ('base.boom.a', 'dead_zone.boom.width', 'flow_sharing.pump_lpm');
 ``model.get_params(which)``, ``set_params(x, which)`` and ``param_bounds(which)`` take names or glob
-patterns, so ``scipy.optimize.least_squares`` fits any combination (``exact.hydraulics.fit.fit_params``;
-delays are discrete: ``sweep_param``). ``fit_linear`` is the closed-form Eq. 1 fit.
+patterns, so the one fitting engine (``exact.hydraulics.fit.least_squares``, bounded Levenberg-Marquardt)
+fits any combination (``fit_params``; delays are discrete: ``sweep_param``). ``fit_linear`` is the
+closed-form Eq. 1 fit.
 
 Adding a physical effect (a plugin) in one file
 -----------------------------------------------

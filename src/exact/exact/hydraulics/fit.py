@@ -1,8 +1,11 @@
 """Fitting valve models to recorded data.
 
 - ``fit_linear``: closed-form least squares of the Eq. 1 line per joint (what the paper did).
-- ``fit_params``: any subset of a model's continuous parameters by ``scipy.optimize.least_squares`` on the
-  one-step prediction error of ``ValveModel.predict_velocity`` over one or several recordings.
+- ``least_squares``: the fitting engine, a bounded Levenberg-Marquardt (``levenberg_marquardt``) on
+  finite-difference Jacobians that exploits joints fitted independently; ``fit_params`` and every fit of
+  ``exact.workbench`` run on it.
+- ``fit_params``: any subset of a model's continuous parameters on the one-step prediction error of
+  ``ValveModel.predict_velocity`` over one or several recordings.
 - ``sweep_param``: a discrete parameter (a delay) over its grid, optionally refitting others per value
   (like MATLAB's ``delayest``).
 
@@ -12,12 +15,11 @@ filters never run across the boundary of two recordings.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from exact.constants import CONTROL_PERIOD_S, JOINT_NAMES
 from exact.hydraulics.base import UNITS
@@ -148,6 +150,160 @@ def rmse(model: ValveModel, data: FitData | Sequence[FitData]) -> np.ndarray:
     return np.sqrt(sq / np.maximum(n, 1e-300))
 
 
+# ---------------------------------------------------------------------------------------------------------
+# the fitting engine: bounded Levenberg-Marquardt on finite-difference Jacobians
+
+
+@dataclass(frozen=True)
+class Solution:
+    """Outcome of ``least_squares``: the fitted copy and the optimiser's report.
+
+    Attributes:
+        model: Fitted copy of the model (reset; the input model is not changed).
+        names: Fitted parameter names.
+        cost: 0.5 * sum of squared residuals at the solution.
+        nfev: Residual evaluations (Jacobians included).
+        success: Whether the optimiser converged (False: iteration limit).
+        message: How it stopped.
+    """
+
+    model: ValveModel
+    names: list[str]
+    cost: float
+    nfev: int
+    success: bool
+    message: str
+
+
+def least_squares(model: ValveModel, names: Sequence[str], residual: Callable[[ValveModel], np.ndarray], *,
+                  columns: Sequence[int] | None = None, max_iter: int = 100) -> Solution:
+    """Least-squares fit of the continuous parameters ``names`` of a copy of ``model``: the one fitting engine
+    (``fit_params`` here, every fit of ``exact.workbench``).
+
+    Args:
+        model: Start values and structure (not modified; start values are clipped into the bounds).
+        names: Continuous parameters to fit.
+        residual: ``residual(m)`` -> (M, K) residuals of model ``m`` (e.g. one column per joint).
+        columns: Per name the one residual column it affects (its joint): parameters of different columns are
+            then perturbed together, so a Jacobian costs as many evaluations as one column has parameters.
+            None: every parameter may affect every column (dense Jacobian, one evaluation per parameter).
+        max_iter: Iteration limit of ``levenberg_marquardt``.
+
+    Parameters are optimised relative to their start values (a zero start value as is), so gains of 1e-6 and
+    time constants of 0.1 are equally well scaled; a result within 1e-9 (relative) of a bound is set onto it.
+    """
+    fitted = model.copy()
+    names = list(names)
+    lo, hi = fitted.param_bounds(names)
+    x0 = np.clip(fitted.get_params(names), lo, hi)
+    scale = np.where(np.abs(x0) > 1e-12, np.abs(x0), 1.0)
+    if columns is None:
+        groups = [[i] for i in range(len(names))]
+    else:
+        per_column: dict[int, list[int]] = {}
+        for i, c in enumerate(columns):
+            per_column.setdefault(c, []).append(i)
+        depth = max((len(v) for v in per_column.values()), default=0)
+        groups = [[v[k] for v in per_column.values() if k < len(v)] for k in range(depth)]
+    cache: dict[str, np.ndarray] = {}
+    rows: list[int] = []
+
+    def fun(z: np.ndarray) -> np.ndarray:
+        fitted.set_params(np.clip(z * scale, lo, hi), names)
+        r = np.asarray(residual(fitted), dtype=float)
+        r = r.reshape(len(r), -1)
+        rows[:] = [len(r)]
+        r = r.ravel(order='F')
+        cache['z'], cache['f'] = z.copy(), r
+        return r
+
+    def jac(z: np.ndarray) -> np.ndarray:
+        f0 = cache['f'] if 'z' in cache and np.array_equal(cache['z'], z) else fun(z)
+        m = rows[0]
+        jm = np.zeros((len(f0), len(z)))
+        for g in groups:
+            h = 1e-6 * np.maximum(np.abs(z[g]), 1.0)
+            h = np.where(z[g] + h > hi[g] / scale[g], -h, h)
+            z2 = z.copy()
+            z2[g] += h
+            f1 = fun(z2)
+            for i, hi_ in zip(g, h):
+                if columns is None:
+                    jm[:, i] = (f1 - f0) / hi_
+                else:
+                    sl = slice(columns[i] * m, (columns[i] + 1) * m)
+                    jm[sl, i] = (f1[sl] - f0[sl]) / hi_
+        return jm
+
+    z, nfev, cost, ok, msg = levenberg_marquardt(fun, jac, x0 / scale, lo / scale, hi / scale, max_iter)
+    fitted.set_params(_snap(np.clip(z * scale, lo, hi), lo, hi), names)
+    fitted.reset()
+    return Solution(fitted, names, 0.5 * cost, nfev, ok, msg)
+
+
+def _snap(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Values within 1e-9 (relative) of a bound set onto it."""
+    tol = 1e-9 * np.maximum(1.0, np.abs(x))
+    x = np.where(np.abs(x - lo) <= tol, lo, x)
+    return np.where(np.abs(x - hi) <= tol, hi, x)
+
+
+def levenberg_marquardt(fun: Callable[[np.ndarray], np.ndarray], jac: Callable[[np.ndarray], np.ndarray],
+                        z0: np.ndarray, lo: np.ndarray, hi: np.ndarray, max_iter: int = 60, tol: float = 1e-10
+                        ) -> tuple[np.ndarray, int, float, bool, str]:
+    """Bounded Levenberg-Marquardt on 0.5 ||fun(z)||^2 with the normal equations (few parameters, many rows).
+
+    Marquardt's diagonal scaling; parameters at a bound whose gradient points outwards are held there for
+    the step (projected LM). Returns (z, residual evaluations, ||fun(z)||^2, converged, message); the
+    evaluations of ``jac`` are not counted.
+    """
+    z = np.clip(np.asarray(z0, dtype=float), lo, hi)
+    f = fun(z)
+    cost = float(f @ f)
+    lam = 1e-3
+    nfev = 1
+    for _ in range(max_iter):
+        jm = jac(z)
+        a = jm.T @ jm
+        g = jm.T @ f
+        active = ((z <= lo) & (g > 0)) | ((z >= hi) & (g < 0))
+        free = ~active
+        if not free.any() or np.max(np.abs(g[free])) <= 1e-14 * max(cost, 1e-300):
+            return z, nfev, cost, True, 'gradient zero'
+        af, gf = a[np.ix_(free, free)], g[free]
+        diag = np.maximum(np.diag(af), 1e-12 * max(float(np.max(np.diag(af))), 1e-300))
+        improved = False
+        for _ in range(12):
+            try:
+                step = np.linalg.solve(af + lam * np.diag(diag), -gf)
+            except np.linalg.LinAlgError:
+                lam *= 10.0
+                continue
+            z_new = z.copy()
+            z_new[free] += step
+            z_new = np.clip(z_new, lo, hi)
+            f_new = fun(z_new)
+            nfev += 1
+            c_new = float(f_new @ f_new)
+            if c_new < cost:
+                rel = (cost - c_new) / max(cost, 1e-300)
+                moved = float(np.max(np.abs(z_new - z) / np.maximum(np.abs(z), 1e-8)))
+                z, f, cost = z_new, f_new, c_new
+                lam = max(lam * 0.3, 1e-9)
+                improved = True
+                if rel < tol or moved < tol:
+                    return z, nfev, cost, True, 'converged'
+                break
+            lam *= 10.0
+        if not improved:
+            return z, nfev, cost, True, 'no further decrease'
+    return z, nfev, cost, False, 'iteration limit'
+
+
+# ---------------------------------------------------------------------------------------------------------
+# fitting any parameters of a model to recordings
+
+
 @dataclass(frozen=True)
 class FitResult:
     """Outcome of ``fit_params``.
@@ -160,7 +316,7 @@ class FitResult:
         rmse: Per-joint RMS one-step error (4,) [rad/s].
         success: Whether the optimiser reports convergence.
         message: The optimiser's message.
-        nfev: Number of model evaluations.
+        nfev: Number of residual evaluations (without those of Jacobians).
     """
 
     model: ValveModel
@@ -174,7 +330,7 @@ class FitResult:
 
 
 def fit_params(model: ValveModel, which: str | Sequence[str] | None, data: FitData | Sequence[FitData], *,
-               loss: str = 'linear', f_scale: float = 1.0, max_nfev: int | None = None) -> FitResult:
+               max_iter: int = 100) -> FitResult:
     """Least-squares fit of the selected continuous parameters on the one-step prediction error.
 
     Args:
@@ -183,36 +339,23 @@ def fit_params(model: ValveModel, which: str | Sequence[str] | None, data: FitDa
             Discrete parameters (delays) cannot be fitted here: glob patterns skip them, naming one is an
             error; sweep them with ``sweep_param``.
         data: One or several recordings.
-        loss, f_scale, max_nfev: Passed to ``scipy.optimize.least_squares`` ('soft_l1' or 'huber' for outliers).
+        max_iter: Iteration limit of the engine (``least_squares``).
 
     Returns:
         ``FitResult`` with the fitted copy. Parameters are optimised relative to their start values (a zero
         start value is optimised as is), so gains of 1e-6 and time constants of 0.1 are equally well scaled.
     """
     recs = _records(data)
-    fitted = model.copy()
     explicit = {which} if isinstance(which, str) else set(which or ())
-    names = [n for n in fitted.param_names(which) if n in explicit or not fitted.param_spec(n).discrete]
-    discrete = [n for n in names if fitted.param_spec(n).discrete]
+    names = [n for n in model.param_names(which) if n in explicit or not model.param_spec(n).discrete]
+    discrete = [n for n in names if model.param_spec(n).discrete]
     if discrete:
         raise ValueError(f'fit_params: {discrete} are discrete (whole control steps); sweep them with sweep_param')
     if not names:
         raise ValueError('fit_params: no parameters selected')
-    x0 = fitted.get_params(names)
-    lo, hi = fitted.param_bounds(names)
-    scale = np.where(np.abs(x0) > 0, np.abs(x0), 1.0)
-
-    def fun(z: np.ndarray) -> np.ndarray:
-        fitted.set_params(np.clip(z * scale, lo, hi), names)
-        return residuals(fitted, recs)
-
-    res = least_squares(fun, x0 / scale, bounds=(lo / scale, hi / scale), loss=loss, f_scale=f_scale,
-                        max_nfev=max_nfev, x_scale=1.0)
-    values = np.clip(res.x * scale, lo, hi)
-    fitted.set_params(values, names)
-    fitted.reset()
-    return FitResult(model=fitted, names=names, values=values, cost=float(res.cost), rmse=rmse(fitted, recs),
-                     success=bool(res.success), message=str(res.message), nfev=int(res.nfev))
+    sol = least_squares(model, names, lambda m: residuals(m, recs), max_iter=max_iter)
+    return FitResult(model=sol.model, names=names, values=sol.model.get_params(names), cost=sol.cost,
+                     rmse=rmse(sol.model, recs), success=sol.success, message=sol.message, nfev=sol.nfev)
 
 
 @dataclass(frozen=True)

@@ -5,21 +5,24 @@ Works on any bags holding ``/excavator/valve_cmd`` and ``/excavator/joint_states
 the real machine's), several recordings at once. Command line: ``exact model fit | compare | diagnose |
 report | excite`` (``exact.workbench.cli``). The same as a Python API::
 
-    from exact.workbench import load_dataset, fit_model, compare, diagnose, write_report
+    from exact.workbench import load_dataset, fit_model, evaluate, compare, diagnose, write_report
     from exact.hydraulics import save_model
 
     ds = load_dataset(['bags/sysid'])                  # checked, on the 0.1 s grid, 25 % of episodes held out
-    fit = fit_model('linear+delay@boom', ds)           # FitOutcome: .model (ValveModel), .rmse, .notes
+    fit = fit_model('linear+delay@boom', ds)           # on ds.view('fit'); FitOutcome: .model, .rmse, .notes
     save_model(fit.model, 'fitted.yaml')               # what the virtual excavator / simulated node loads
+    ev = evaluate(fit.model, ds.view('heldout'))       # free-run and one-step scores on the same segments
     comp = compare(ds, ['paper_linear', 'linear', 'fitted.yaml'])   # .format() table, .to_dict() JSON
     diag = diagnose(ds, 'fitted.yaml')                 # .joint('boom').missing, .not_explained, .suggestion()
     write_report('report.html', comp, diag)            # one self-contained HTML page
 
-Modules: ``data`` (reading and checking bags, the fit/held-out split), ``spec`` (model specs such as
-``linear+dead_zone@boom``), ``candidates`` (how each effect is fitted), ``fitting`` (one-step fits),
-``metrics`` (free run, one step, ``compare``), ``analysis`` (residual tests and correlations),
-``diagnosis`` (``diagnose``), ``htmlreport`` (the HTML report), ``excitation`` (identification sessions on
-the virtual excavator), ``cli``.
+Modules, each using only those before it: ``data`` (reading and checking bags, the fit/held-out split, and
+``SegmentSet``, the segments every fit, score and residual analysis takes: ``Dataset.view('fit' | 'heldout'
+| 'all')``, made once per dataset), ``spec`` (model specs such as ``linear+dead_zone@boom``), ``candidates``
+(how each effect is fitted), ``fitting`` (one-step fits on the one fitting engine,
+``exact.hydraulics.fit.least_squares``), ``metrics`` (free run, one step, ``compare``), ``analysis``
+(residual tests and correlations), ``diagnosis`` (``diagnose``), ``htmlreport`` (the HTML report),
+``excitation`` (identification sessions on the virtual excavator), ``cli``.
 
 Adding a physical effect (a plugin): one file, nothing in the workbench changes
 --------------------------------------------------------------------------------
@@ -60,10 +63,10 @@ from typing import Any
 
 _EXPORTS = {
     'DataWarning': 'data', 'Dataset': 'data', 'LoadOptions': 'data', 'Segment': 'data', 'load_bag': 'data',
-    'load_dataset': 'data', 'dataset_from_arrays': 'data',
+    'load_dataset': 'data', 'dataset_from_arrays': 'data', 'SegmentSet': 'data',
     'ModelSpec': 'spec', 'parse_spec': 'spec',
     'Candidate': 'candidates', 'candidate_for': 'candidates', 'registered_candidates': 'candidates',
-    'FitError': 'fitting', 'FitOutcome': 'fitting', 'OneStep': 'fitting', 'fit_model': 'fitting',
+    'FitError': 'fitting', 'FitOutcome': 'fitting', 'fit_model': 'fitting',
     'Comparison': 'metrics', 'Evaluation': 'metrics', 'Metrics': 'metrics', 'compare': 'metrics',
     'evaluate': 'metrics', 'free_run': 'metrics',
     'AnalysisConfig': 'analysis', 'analyse': 'analysis',

@@ -39,7 +39,7 @@ from scipy import stats
 
 from exact.constants import JOINT_NAMES
 from exact.hydraulics import FULL, ValveModel
-from exact.workbench.fitting import OneStep
+from exact.workbench.data import SegmentSet
 
 Z99 = 2.5758293035489004  # two-sided 99 % normal quantile
 
@@ -265,7 +265,7 @@ def correlations(e: np.ndarray, u: np.ndarray, ok: np.ndarray, starts: np.ndarra
             Correlation(al, ac, band, int(al[j]), float(ac[j]), asig))
 
 
-def analyse(model: ValveModel, data: OneStep, cfg: AnalysisConfig = AnalysisConfig(),
+def analyse(model: ValveModel, data: SegmentSet, cfg: AnalysisConfig = AnalysisConfig(),
             joints: Sequence[int] = range(4)) -> list[JointResidual]:
     """Residual analysis of ``model`` on ``data`` for ``joints`` (see the module docstring)."""
     pred = data.predict(model)

@@ -100,7 +100,7 @@ def _run(args: argparse.Namespace) -> tuple[str, dict]:
     """(text, JSON result) of one action."""
     from exact.hydraulics import save_model
     from exact.workbench import diagnosis, excitation, htmlreport, metrics
-    from exact.workbench.fitting import OneStep, fit_model
+    from exact.workbench.fitting import fit_model
 
     cmd = args.model_command
     if cmd == 'excite':
@@ -114,7 +114,7 @@ def _run(args: argparse.Namespace) -> tuple[str, dict]:
     if cmd == 'fit':
         out = fit_model(args.model, ds, fix=args.fix, free=args.free, polish=args.polish)
         save_model(out.model, args.output)
-        ev = metrics.evaluate(out.model, ds, data=OneStep(ds, ds.heldout))
+        ev = metrics.evaluate(out.model, ds.view('heldout'))
         comp = metrics.Comparison([out], [ev], ds.summary())
         text = '\n'.join([f'fitted {args.model!r} on {ds.summary()["fit"]["segments"]} segments in '
                           f'{out.seconds:.2f} s; wrote {args.output}', out.model.describe(), '', comp.format()])

@@ -43,6 +43,7 @@ import numpy as np
 
 from exact.constants import CONTROL_PERIOD_S, JOINT_NAMES, VALVE_MAX, VALVE_MIN
 from exact.data import bagio, schema
+from exact.hydraulics import FitData, ValveModel
 
 PAYLOAD_TYPES = ('std_msgs/msg/Float64', 'std_msgs/msg/Float32')
 
@@ -195,6 +196,99 @@ class Dataset:
         near = (seg.q <= lo + self.limit_margin) | (seg.q >= hi - self.limit_margin)
         return near[:-1] | near[1:]
 
+    def view(self, which: str = 'fit') -> SegmentSet:
+        """The ``SegmentSet`` of the 'fit', 'heldout' or 'all' segments (made once, while they stay the same)."""
+        segs = {'all': self.segments, 'fit': self.fit, 'heldout': self.heldout}[which]
+        cache = self.__dict__.setdefault('_views', {})
+        hit = cache.get(which)
+        if hit is None or len(hit.segments) != len(segs) or any(a is not b for a, b in zip(hit.segments, segs)):
+            hit = cache[which] = SegmentSet(self, segs)
+        return hit
+
+
+class SegmentSet:
+    """Some segments of a ``Dataset``: what fits, metrics, residual analyses and reports take.
+
+    The segments themselves (for free runs, with the data's joint limits) and their one-step data: per segment
+    a ``FitData`` record and all of them stacked.
+
+    Attributes:
+        segments: The segments; dt: grid period [s]; limits: the ``Dataset``'s joint limits or None;
+            has_payload: whether the data carry a payload.
+        records: One ``FitData`` per segment (valve[n], q[n], qdot[n] = (q[n+1] - q[n]) / dt).
+        y: Measured velocities (M, 4) [rad/s], all segments stacked.
+        w: Weights (M, 4): 0 where a sample is left out (near a joint limit), else 1.
+        valve: Commands (M, 4) [counts]; q: positions (M, 4) [rad]; payload: (M,) or None.
+        t: Session time (M,) [s] (since the earliest segment's start).
+        starts: Start index of each segment in the stacked arrays (len(records) + 1 entries).
+    """
+
+    def __init__(self, ds: Dataset, segments: Sequence[Segment]) -> None:
+        if not segments:
+            raise ValueError('no segments to fit or evaluate')
+        self.dt = ds.dt
+        self.limits = ds.limits
+        self.has_payload = ds.has_payload
+        self.segments = list(segments)
+        self.records = []
+        weights = []
+        for s in segments:
+            pl = None if s.payload is None else s.payload[:-1]
+            self.records.append(FitData(s.valve[:-1], s.velocity(ds.dt), s.q[:-1], pl))
+            weights.append((~ds.at_limit(s)).astype(float))
+        self.y = np.concatenate([r.qdot for r in self.records])
+        self.w = np.concatenate(weights)
+        self.valve = np.concatenate([r.valve for r in self.records])
+        self.q = np.concatenate([r.q for r in self.records])
+        self.payload = None if any(r.payload is None for r in self.records) else \
+            np.concatenate([r.payload for r in self.records])
+        t_first = min(float(s.t[0]) for s in segments)
+        self.t = np.concatenate([s.t[:-1] - t_first for s in segments])
+        self.starts = np.cumsum([0] + [len(r.qdot) for r in self.records])
+        self.n = len(self.y)
+
+    def predict(self, model: ValveModel) -> np.ndarray:
+        """One-step velocities (M, 4) [rad/s], each segment from the reset state."""
+        out = [model.predict_velocity(r.valve, r.q, r.payload) for r in self.records]
+        return np.concatenate(out) if len(out) > 1 else out[0]
+
+    def residual(self, model: ValveModel) -> np.ndarray:
+        """Measured minus predicted velocity (M, 4) [rad/s] (unweighted)."""
+        return self.y - self.predict(model)
+
+    def rss(self, model: ValveModel) -> np.ndarray:
+        """Weighted residual sum of squares per joint (4,) [(rad/s)^2]."""
+        return np.sum(self.w * self.residual(model) ** 2, axis=0)
+
+    def integrated(self, r: np.ndarray, cols: Sequence[int]) -> np.ndarray:
+        """Position errors [rad] from one-step residuals ``r`` (M, len(cols)) [rad/s] of joints ``cols``.
+
+        ``out[n] = dt * sum(r[k..n])``: the error of q[n+1] when the model's velocities are integrated from the
+        measured position at the start of the run k (a segment start, or the sample after one left out near a
+        joint limit); the positions the model's effects depend on are the measured ones.
+        """
+        w = self.w[:, cols] > 0
+        rr = np.where(w, r, 0.0) * self.dt
+        out = np.empty_like(rr)
+        idx_all = np.arange(self.n)
+        for k in range(rr.shape[1]):
+            reset = ~w[:, k]
+            reset[self.starts[:-1]] = True
+            c = np.cumsum(rr[:, k])
+            anchor = np.maximum.accumulate(np.where(reset, idx_all, 0))
+            out[:, k] = c - (c - rr[:, k])[anchor]
+        return out
+
+    def speed(self) -> np.ndarray:
+        """99th percentile of |measured velocity| per joint (4,) [rad/s]."""
+        return np.array([np.percentile(np.abs(self.y[self.w[:, j] > 0, j]), 99) if np.any(self.w[:, j] > 0)
+                         else 0.0 for j in range(4)])
+
+
+def as_view(data: Dataset | SegmentSet, which: str) -> SegmentSet:
+    """``data`` itself, or the ``which`` view of a ``Dataset`` ('fit' for fits, 'heldout' for scores)."""
+    return data.view(which) if isinstance(data, Dataset) else data
+
 
 # ---------------------------------------------------------------------------------------------------------
 # one bag
@@ -213,6 +307,120 @@ def _runs(ok: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1)))
 
 
+def _read_topics(path: Path, options: LoadOptions, out: list[str]) -> dict[str, bagio.Series]:
+    """The bag's topics, message types checked (bagio's timeline check: stamps going backwards are a
+    ``BagError``, messages repeating the stamp before them are dropped and counted in ``out``)."""
+    topics = [schema.JOINT_STATES, schema.VALVE_CMD] + ([options.payload_topic] if options.payload_topic else [])
+    series = bagio.read_bag(path, topics, require=[schema.JOINT_STATES, schema.VALVE_CMD])
+    for topic, want in ((schema.JOINT_STATES, schema.JOINT_STATE_TYPE), (schema.VALVE_CMD, schema.VALVE_COMMAND_TYPE)):
+        if series[topic].msgtype != want:
+            raise bagio.BagError(path, f'expected {want}, found {series[topic].msgtype}', topic)
+    return series
+
+
+def _valve_commands(path: Path, vc: bagio.Series, out: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """(stamps, values (M, 4)) of the valve commands; a value outside the valve range is a ``BagError``."""
+    bad = ~((vc.values >= VALVE_MIN) & (vc.values <= VALVE_MAX))
+    if bad.any():
+        i, j = (int(x) for x in np.argwhere(bad)[0])
+        raise bagio.BagError(path, f'{int(bad.any(axis=1).sum())} valve commands outside [{VALVE_MIN}, {VALVE_MAX}] '
+                                   f'counts (first: message {i}, joint {JOINT_NAMES[j]} = {vc.values[i, j]:.0f})',
+                             schema.VALVE_CMD)
+    _timeline_warning(path, vc, out)
+    return vc.stamps, vc.values
+
+
+def _joint_states(path: Path, js: bagio.Series, out: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """(stamps, positions (K, 4)) of the joint states, messages with non-finite positions dropped (warned)."""
+    _timeline_warning(path, js, out)
+    jt, jq = js.stamps, js.values
+    finite = np.all(np.isfinite(jq), axis=1)
+    if not finite.all():
+        n_bad = int((~finite).sum())
+        cols = [JOINT_NAMES[j] for j in range(4) if not np.isfinite(jq[:, j]).all()]
+        out.append(f'{path.name} [{schema.JOINT_STATES}]: dropped {n_bad} of {len(jq)} messages '
+                   f'({100 * n_bad / len(jq):.1f}%) with non-finite positions (joints {cols})')
+        jt, jq = jt[finite], jq[finite]
+    if len(jt) < 2:
+        raise bagio.BagError(path, f'only {len(jt)} usable joint-state messages', schema.JOINT_STATES)
+    return jt, jq
+
+
+def _pieces(path: Path, jt: np.ndarray, options: LoadOptions, out: list[str], notes: list[str]
+            ) -> list[tuple[int, int]]:
+    """(start, stop) of the stretches of joint states (stamps ``jt`` from 0) without gaps longer than
+    ``max_gap`` (each gap warned); a note when the joint states are not on the model grid."""
+    dt = options.dt
+    intervals = np.diff(jt)
+    median = float(np.median(intervals))
+    if abs(median - dt) > 0.01 * dt or np.mean(np.abs(intervals - median) > 0.05 * dt) > 0.01:
+        notes.append(f'{path.name}: joint states at {1 / median:.1f} Hz (median interval {median * 1e3:.1f} ms) '
+                     f'resampled onto the {1 / dt:g} Hz model grid')
+    pieces = []
+    starts = np.concatenate([[0], np.flatnonzero(intervals > options.max_gap) + 1, [len(jt)]])
+    for a, b in zip(starts[:-1], starts[1:]):
+        if b < len(jt) and a < b:
+            gap = jt[b] - jt[b - 1]
+            out.append(f'{path.name} [{schema.JOINT_STATES}]: {gap:.2f} s gap without joint states at '
+                       f't = {jt[b - 1]:.2f} s (about {round(gap / dt) - 1} samples missing): '
+                       f'recording split there')
+        pieces.append((a, b))
+    return pieces
+
+
+def _payload_series(path: Path, series: dict[str, bagio.Series], options: LoadOptions, t_origin: float,
+                    out: list[str]) -> tuple[np.ndarray, np.ndarray] | None:
+    """(stamps from ``t_origin``, values) of the payload topic, or None without one."""
+    if not options.payload_topic:
+        return None
+    ps = series.get(options.payload_topic)
+    if ps is None or len(ps) == 0:
+        raise bagio.BagError(path, f'payload topic missing or empty (bag has: {sorted(series)})',
+                             options.payload_topic)
+    if ps.msgtype not in PAYLOAD_TYPES:
+        raise bagio.BagError(path, f'payload topic must be one of {list(PAYLOAD_TYPES)}, found {ps.msgtype}',
+                             options.payload_topic)
+    pv = np.array([float(m.data) for m in ps.values])
+    _timeline_warning(path, ps, out)
+    return ps.stamps - t_origin, pv
+
+
+def _on_grid(path: Path, t: np.ndarray, q: np.ndarray, valves: tuple[np.ndarray, np.ndarray],
+             payload: tuple[np.ndarray, np.ndarray] | None, options: LoadOptions, out: list[str]
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None, np.ndarray]:
+    """One gap-free stretch (joint-state stamps ``t``, positions ``q``) on the model grid: (grid, q, valve,
+    payload or None, valid): the valve command in force at the middle of each step (zero-order hold) and the
+    latest payload; ``valid`` is False where either is older than ``max_gap`` (the dropped samples warned)."""
+    dt = options.dt
+    t0, t1 = t[0], t[-1]
+    n = int(math.floor((t1 - t0) / dt + 1e-6)) + 1
+    grid = t0 + dt * np.arange(n)
+    q = np.stack([np.interp(grid, t, q[:, j]) for j in range(4)], axis=1) if len(t) >= 2 else q.copy()
+    vt, vv = valves
+    mid = grid + 0.5 * dt
+    k = np.searchsorted(vt, mid, side='right') - 1
+    ok = (k >= 0) & (mid - vt[np.maximum(k, 0)] <= options.max_gap)
+    valve = vv[np.maximum(k, 0)]
+    pl_ok = np.ones(n, bool)
+    pl = None
+    if payload is not None:
+        kp = np.searchsorted(payload[0], grid + 1e-3 * dt, side='right') - 1
+        pl_ok = (kp >= 0) & (grid - payload[0][np.maximum(kp, 0)] <= options.max_gap)
+        pl = payload[1][np.maximum(kp, 0)]
+        if np.any(pl[pl_ok] < 0) or not np.all(np.isfinite(pl[pl_ok])):
+            raise bagio.BagError(path, 'payload values must be finite and >= 0', options.payload_topic)
+    valid = ok & pl_ok
+    if not valid.all():
+        what = []
+        if not ok.all():
+            what.append(f'{int((~ok).sum())} without a valve command within {options.max_gap} s')
+        if not pl_ok.all():
+            what.append(f'{int((~pl_ok).sum())} without a payload value within {options.max_gap} s')
+        out.append(f'{path.name}: dropped {int((~valid).sum())} of {n} samples ({100 * (~valid).sum() / n:.1f}%) '
+                   f'between t = {t0:.2f} and {t1:.2f} s: {", ".join(what)}')
+    return grid, q, valve, pl, valid
+
+
 def load_bag(path: str | Path, options: LoadOptions = LoadOptions(),
              out: list[str] | None = None, notes: list[str] | None = None) -> list[Segment]:
     """Read one bag into checked segments on the ``options.dt`` grid.
@@ -229,114 +437,26 @@ def load_bag(path: str | Path, options: LoadOptions = LoadOptions(),
     path = Path(path)
     out = [] if out is None else out
     notes = [] if notes is None else notes
-    dt = options.dt
-    topics = [schema.JOINT_STATES, schema.VALVE_CMD] + ([options.payload_topic] if options.payload_topic else [])
-    # the timeline check of every bag consumer (bagio.clean_timeline): stamps going backwards are a BagError,
-    # messages repeating the stamp before them are dropped and counted (warned below)
-    series = bagio.read_bag(path, topics, require=[schema.JOINT_STATES, schema.VALVE_CMD])
-    js, vc = series[schema.JOINT_STATES], series[schema.VALVE_CMD]
-    if js.msgtype != schema.JOINT_STATE_TYPE:
-        raise bagio.BagError(path, f'expected {schema.JOINT_STATE_TYPE}, found {js.msgtype}', schema.JOINT_STATES)
-    if vc.msgtype != schema.VALVE_COMMAND_TYPE:
-        raise bagio.BagError(path, f'expected {schema.VALVE_COMMAND_TYPE}, found {vc.msgtype}', schema.VALVE_CMD)
-
-    # valve commands: range, stamps
-    bad = ~((vc.values >= VALVE_MIN) & (vc.values <= VALVE_MAX))
-    if bad.any():
-        i, j = (int(x) for x in np.argwhere(bad)[0])
-        raise bagio.BagError(path, f'{int(bad.any(axis=1).sum())} valve commands outside [{VALVE_MIN}, {VALVE_MAX}] '
-                                   f'counts (first: message {i}, joint {JOINT_NAMES[j]} = {vc.values[i, j]:.0f})',
-                             schema.VALVE_CMD)
-    _timeline_warning(path, vc, out)
-    vt, vv = vc.stamps, vc.values
-
-    # joint states: stamps (checked by bagio.read_bag), non-finite positions
-    _timeline_warning(path, js, out)
-    jt, jq = js.stamps, js.values
-    finite = np.all(np.isfinite(jq), axis=1)
-    if not finite.all():
-        n_bad = int((~finite).sum())
-        cols = [JOINT_NAMES[j] for j in range(4) if not np.isfinite(jq[:, j]).all()]
-        out.append(f'{path.name} [{schema.JOINT_STATES}]: dropped {n_bad} of {len(jq)} messages '
-                   f'({100 * n_bad / len(jq):.1f}%) with non-finite positions (joints {cols})')
-        jt, jq = jt[finite], jq[finite]
-    if len(jt) < 2:
-        raise bagio.BagError(path, f'only {len(jt)} usable joint-state messages', schema.JOINT_STATES)
-
+    series = _read_topics(path, options, out)
+    vt, vv = _valve_commands(path, series[schema.VALVE_CMD], out)
+    jt, jq = _joint_states(path, series[schema.JOINT_STATES], out)
     t_origin = float(jt[0])
-    jt_rel, vt_rel = jt - t_origin, vt - t_origin
-    intervals = np.diff(jt_rel)
-    median = float(np.median(intervals))
-    if abs(median - dt) > 0.01 * dt or np.mean(np.abs(intervals - median) > 0.05 * dt) > 0.01:
-        notes.append(f'{path.name}: joint states at {1 / median:.1f} Hz (median interval {median * 1e3:.1f} ms) '
-                     f'resampled onto the {1 / dt:g} Hz model grid')
-
-    # stretches of joint states without gaps
-    pieces = []
-    starts = np.concatenate([[0], np.flatnonzero(intervals > options.max_gap) + 1, [len(jt_rel)]])
-    for a, b in zip(starts[:-1], starts[1:]):
-        if b < len(jt_rel) and a < b:
-            gap = jt_rel[b] - jt_rel[b - 1]
-            out.append(f'{path.name} [{schema.JOINT_STATES}]: {gap:.2f} s gap without joint states at '
-                       f't = {jt_rel[b - 1]:.2f} s (about {round(gap / dt) - 1} samples missing): '
-                       f'recording split there')
-        pieces.append((a, b))
-
-    payload_t = payload_v = None
-    if options.payload_topic:
-        ps = series.get(options.payload_topic)
-        if ps is None or len(ps) == 0:
-            raise bagio.BagError(path, 'payload topic missing or empty (bag has: '
-                                       f'{sorted(series)})', options.payload_topic)
-        if ps.msgtype not in PAYLOAD_TYPES:
-            raise bagio.BagError(path, f'payload topic must be one of {list(PAYLOAD_TYPES)}, found {ps.msgtype}',
-                                 options.payload_topic)
-        pv = np.array([float(m.data) for m in ps.values])
-        _timeline_warning(path, ps, out)
-        payload_t, payload_v = ps.stamps - t_origin, pv
-
+    jt = jt - t_origin
+    pieces = _pieces(path, jt, options, out, notes)
+    payload = _payload_series(path, series, options, t_origin, out)
     segments: list[Segment] = []
     dropped_short = 0
     for a, b in pieces:
-        t0, t1 = jt_rel[a], jt_rel[b - 1]
-        n = int(math.floor((t1 - t0) / dt + 1e-6)) + 1
-        grid = t0 + dt * np.arange(n)
-        if b - a >= 2:
-            q = np.stack([np.interp(grid, jt_rel[a:b], jq[a:b, j]) for j in range(4)], axis=1)
-        else:
-            q = jq[a:b].copy()
-        # valve in force at the middle of each step (zero-order hold), valid only if fresh enough
-        mid = grid + 0.5 * dt
-        k = np.searchsorted(vt_rel, mid, side='right') - 1
-        ok = (k >= 0) & (mid - vt_rel[np.maximum(k, 0)] <= options.max_gap)
-        valve = vv[np.maximum(k, 0)]
-        pl_ok = np.ones(n, bool)
-        payload = None
-        if payload_t is not None:
-            kp = np.searchsorted(payload_t, grid + 1e-3 * dt, side='right') - 1
-            pl_ok = (kp >= 0) & (grid - payload_t[np.maximum(kp, 0)] <= options.max_gap)
-            payload = payload_v[np.maximum(kp, 0)]
-            if np.any(payload[pl_ok] < 0) or not np.all(np.isfinite(payload[pl_ok])):
-                raise bagio.BagError(path, 'payload values must be finite and >= 0', options.payload_topic)
-        valid = ok & pl_ok
-        if not valid.all():
-            n_bad = int((~valid).sum())
-            what = []
-            if not ok.all():
-                what.append(f'{int((~ok).sum())} without a valve command within {options.max_gap} s')
-            if not pl_ok.all():
-                what.append(f'{int((~pl_ok).sum())} without a payload value within {options.max_gap} s')
-            out.append(f'{path.name}: dropped {n_bad} of {n} samples ({100 * n_bad / n:.1f}%) '
-                       f'between t = {t0:.2f} and {t1:.2f} s: {", ".join(what)}')
+        grid, q, valve, pl, valid = _on_grid(path, jt[a:b], jq[a:b], (vt - t_origin, vv), payload, options, out)
         for s, e in _runs(valid):
             if e - s < options.min_samples:
                 dropped_short += e - s
                 continue
             segments.append(Segment(path, 0, grid[s:e] + t_origin, q[s:e], valve[s:e].astype(float),
-                                    None if payload is None else payload[s:e].astype(float)))
+                                    None if pl is None else pl[s:e].astype(float)))
     if dropped_short:
         out.append(f'{path.name}: dropped {dropped_short} samples in pieces shorter than {options.min_samples} '
-                   f'samples ({options.min_samples * dt:.1f} s) between gaps')
+                   f'samples ({options.min_samples * options.dt:.1f} s) between gaps')
     if not segments:
         raise bagio.BagError(path, f'no stretch of at least {options.min_samples} samples with both joint states and '
                                    f'valve commands')

@@ -39,12 +39,13 @@ from exact.config import ConfigError
 from exact.constants import JOINT_NAMES
 from exact.hydraulics import FULL, ValveModel
 from exact.workbench.analysis import AnalysisConfig, JointResidual, analyse
-from exact.workbench.candidates import Candidate, candidate_for, registered_candidates
-from exact.workbench.data import Dataset
+from exact.workbench.candidates import Candidate, Context, candidate_for, registered_candidates
+from exact.workbench.data import Dataset, SegmentSet
 from exact.workbench.fitting import (
     POLISH,
-    OneStep,
+    FitOutcome,
     Refined,
+    context,
     fit_model,
     free_names,
     init_effect,
@@ -438,6 +439,166 @@ def _candidate_list(model: ValveModel, ds: Dataset, extra: Sequence[str | Candid
     return cands, skipped
 
 
+@dataclass
+class _Reference:
+    """Step 1 of ``diagnose``: the model as given and the refitted reference, with their held-out scores.
+
+    Attributes:
+        given_fit: ``fit_model``'s outcome for the model as given (fitted if it was a spec).
+        optimum: The one-step optimum of the given model's own parameters: the F-tests' reference and every
+            candidate's start.
+        ref: The reference scored against (``optimum``, or with the free-run polish).
+        ev_given, ev_ref: Held-out scores of the given model and of the reference.
+        notes: Stale parameters of a model used as given.
+        n_fit, p_ref: Per joint (4,) the fit samples and the reference's free parameters (the F-tests'
+            degrees of freedom).
+    """
+
+    given_fit: FitOutcome
+    optimum: Refined
+    ref: Refined
+    ev_given: Evaluation
+    ev_ref: Evaluation
+    notes: list[str]
+    n_fit: np.ndarray
+    p_ref: np.ndarray
+
+    @property
+    def model(self) -> ValveModel:
+        return self.ref.model
+
+
+def _reference(model: str | ModelSpec | ValveModel, fit_data: SegmentSet, held: SegmentSet,
+               config: DiagnoseConfig) -> _Reference:
+    """The given model (fitted if a spec), its own parameters refitted, and a note where that alone helps."""
+    given_fit = fit_model(model, fit_data, refit=False, polish=config.polish)
+    given = given_fit.model
+    names = free_names(given)
+    optimum = refine(given, names, fit_data, max_nfev=100)
+    if given_fit.fitted or not config.polish:
+        ref = Refined(given.copy(), fit_data.rss(given)) if given_fit.fitted else optimum
+    else:
+        ref = refine(optimum.model, names, fit_data, max_nfev=40, integrate=True)
+    ev_given, ev_ref = evaluate(given, held), evaluate(ref.model, held)
+    notes = []
+    for j, joint in enumerate(JOINT_NAMES):
+        a, b = ev_given.free_run.rmse[j], ev_ref.free_run.rmse[j]
+        if b < (1 - config.min_reduction) * a and a - b > config.min_cut:
+            notes.append(f'{joint}: refitting the model\'s own parameters alone cuts the free-run RMSE '
+                         f'{a:.3g} -> {b:.3g} rad: its parameters do not match these data')
+    p_ref = np.zeros(4)
+    for n in free_names(ref.model):
+        if joint_of(n) is not None:
+            p_ref[joint_of(n)] += 1
+    return _Reference(given_fit, optimum, ref, ev_given, ev_ref, notes, fit_data.w.sum(axis=0), p_ref)
+
+
+def f_test(rss_before: float, rss_after: float, n_new: int, df2: float) -> float:
+    """p-value of the nested-model F-test: ``n_new`` added parameters cut the RSS ``rss_before`` ->
+    ``rss_after`` with ``df2`` residual degrees of freedom left (1 when nothing was gained)."""
+    drop = rss_before - rss_after
+    if drop <= 0 or rss_after <= 0 or n_new <= 0:
+        return 1.0
+    return float(stats.f.sf((drop / n_new) / (rss_after / df2), n_new, df2))
+
+
+def _applicable_joints(cand: Candidate, ref: ValveModel) -> list[str]:
+    """The joints ``cand`` may be tried on: those the reference does not already have it on (a coupled
+    effect only where the reference has none)."""
+    have = {j for e in ref.effects if type(e) is cand.cls for j in e.joints}
+    if cand.coupled and have:
+        return []
+    return [j for j in cand.joints if j not in have]
+
+
+def _score(cand: Candidate, fitted: Refined, mc: ValveModel, joints: list[str], ref: _Reference,
+           ev_c: Evaluation, res_ref: list[JointResidual], res_c: dict[str, JointResidual],
+           config: DiagnoseConfig, dt: float) -> list[CandidateResult]:
+    """Step 3: the ``CandidateResult`` of a fitted candidate on each of its joints."""
+    name = _effect_name(mc, cand)
+    n_new = sum(1 for p in cand.cls.params if p.per_joint and p.name not in cand.fixed)
+    out = []
+    for joint in joints:
+        j = JOINT_NAMES.index(joint)
+        params = _joint_params(mc, name, joint)
+        summary, extra = summarise(cand.name, params, mc, joint)
+        p_val = f_test(ref.optimum.rss[j], fitted.rss[j], n_new, max(ref.n_fit[j] - ref.p_ref[j] - n_new, 1))
+        before, after = float(ref.ev_ref.free_run.rmse[j]), float(ev_c.free_run.rmse[j])
+        term = f'{cand.term}@{",".join(joints)}' if cand.coupled else f'{cand.term}@{joint}'
+        r = CandidateResult(joint, cand.name, term, {**params, **extra}, summary, before, after,
+                            float(ref.ev_ref.one_step.rmse[j]), float(ev_c.one_step.rmse[j]), p_val)
+        r.removes = [k for k in res_ref[j].structure if k not in res_c[joint].structure]
+        r.significant = (r.reduction >= config.min_reduction and before - after >= config.min_cut
+                         and p_val < config.p_max and r.one_step_after <= 1.01 * r.one_step_before)
+        if r.significant:
+            r.evidence = evidence(cand, r, res_ref[j], ref.model, dt)
+        out.append(r)
+    return out
+
+
+def _try_candidates(ref: _Reference, cands: list[Candidate], views: tuple[SegmentSet, SegmentSet, SegmentSet],
+                    res_ref: list[JointResidual], config: DiagnoseConfig, skipped: dict[str, str]
+                    ) -> tuple[list[list[CandidateResult]], dict[str, ValveModel]]:
+    """Steps 2 and 3: every candidate added to the reference, fitted and scored; per joint its results, and
+    the reference + candidate models by candidate name (unusable candidates go to ``skipped``)."""
+    fit_data, held, all_data = views
+    ctx = context(fit_data)
+    results: list[list[CandidateResult]] = [[] for _ in range(4)]
+    models: dict[str, ValveModel] = {'reference': ref.model}
+    for cand in cands:
+        joints = _applicable_joints(cand, ref.model)
+        if not joints:
+            continue
+        try:
+            fitted, joints = _fit_candidate(ref.optimum, cand, joints, fit_data, ctx)
+        except (ValueError, KeyError) as exc:
+            skipped[cand.name] = f'not applicable: {exc}'
+            continue
+        mc = fitted.model
+        if config.polish:
+            mc = refine(mc, free_names(mc, joints), fit_data, max_nfev=40, integrate=True).model
+        models[cand.name] = mc
+        res_c = {r.joint: r for r in analyse(mc, all_data, config.analysis, [JOINT_NAMES.index(j) for j in joints])}
+        for r in _score(cand, fitted, mc, joints, ref, evaluate(mc, held), res_ref, res_c, config, fit_data.dt):
+            results[JOINT_NAMES.index(r.joint)].append(r)
+    return results, models
+
+
+def _verdict(missing: CandidateResult | None, not_explained: list[dict], config: DiagnoseConfig) -> str:
+    """The joint's verdict line."""
+    if missing is not None:
+        return f'missing: {missing.effect} ({missing.summary})'
+    if not_explained:
+        return 'no known effect cuts the error, but the residual still depends on ' + \
+            ', '.join(ne['label'] for ne in not_explained)
+    return (f'nothing missing: no candidate cuts the held-out free-run RMSE by >= {100 * config.min_reduction:.0f}% '
+            f'and the residual shows no structure')
+
+
+def _joint_diagnosis(j: int, results: list[CandidateResult], jr: JointResidual, ref: _Reference,
+                     config: DiagnoseConfig, dt: float) -> JointDiagnosis:
+    """Step 3's ranking and step 4 for one joint: the missing effect and the structure left unexplained."""
+    joint = JOINT_NAMES[j]
+    ranked = _rank(results, config.tie)
+    missing = next((c for c in ranked if c.significant), None)
+    removed = {k for c in ranked if c.significant for k in c.removes}
+    left = []
+    for k in jr.structure:
+        if k in removed:
+            continue
+        # a candidate that removes it and improves the one-step fit, but not the free run
+        step_only = [c for c in ranked if k in c.removes and c.p_value < config.p_max
+                     and c.one_step_after < c.one_step_before]
+        left.append({'variable': k, 'label': _structure_label(k, jr, dt),
+                     'text': _unexplained_text(joint, k, jr, dt, missing, step_only[0] if step_only else None),
+                     'one_step_only': step_only[0].effect if step_only else None})
+    left.sort(key=lambda d: -_strength(d['variable'], jr))
+    # with a missing effect found, what its fit does not remove may go with the next round's effect
+    not_explained, remaining = (left, []) if missing is None else ([], left)
+    return JointDiagnosis(joint, _metrics(ref.ev_given, j), _metrics(ref.ev_ref, j), jr, ranked, missing,
+                          not_explained, _verdict(missing, not_explained, config), remaining)
+
+
 def diagnose(ds: Dataset, model: str | ModelSpec | ValveModel, candidates: Sequence[str | Candidate] = (),
              only: Sequence[str] | None = None, config: DiagnoseConfig = DiagnoseConfig()) -> Diagnosis:
     """Diagnose ``model`` on ``ds`` (procedure in the module docstring).
@@ -449,116 +610,18 @@ def diagnose(ds: Dataset, model: str | ModelSpec | ValveModel, candidates: Seque
         only: Restrict the candidates to these effect names.
         config: Thresholds.
     """
-    fit_data = OneStep(ds, ds.fit)
-    held = OneStep(ds, ds.heldout)
-    all_data = OneStep(ds, ds.segments)
-    given_fit = fit_model(model, ds, refit=False, data=fit_data, polish=config.polish)
-    given = given_fit.model
-    spec = given_fit.spec
-    notes: list[str] = []
-    ev_given = evaluate(given, ds, data=held)
-    names_ref = free_names(given)
-    ref_ee = refine(given, names_ref, fit_data, max_nfev=100)  # one-step optimum: the F-tests' reference
-    if given_fit.fitted or not config.polish:
-        ref = Refined(given.copy(), fit_data.rss(given)) if given_fit.fitted else ref_ee
-    else:
-        ref = refine(ref_ee.model, names_ref, fit_data, max_nfev=40, integrate=True)
-    ev_ref = evaluate(ref.model, ds, data=held)
-    for j, joint in enumerate(JOINT_NAMES):
-        a, b = ev_given.free_run.rmse[j], ev_ref.free_run.rmse[j]
-        if b < (1 - config.min_reduction) * a and a - b > config.min_cut:
-            notes.append(f'{joint}: refitting the model\'s own parameters alone cuts the free-run RMSE '
-                         f'{a:.3g} -> {b:.3g} rad: its parameters do not match these data')
-    res_ref = analyse(ref.model, all_data, config.analysis)
+    views = ds.view('fit'), ds.view('heldout'), ds.view('all')
+    ref = _reference(model, views[0], views[1], config)
+    res_ref = analyse(ref.model, views[2], config.analysis)
     cands, skipped = _candidate_list(ref.model, ds, candidates, only)
-    ctx = fit_data.context()
-    n_fit = fit_data.w.sum(axis=0)
-    p_ref = np.zeros(4)
-    for n in free_names(ref.model):
-        jj = joint_of(n)
-        if jj is not None:
-            p_ref[jj] += 1
-    results: list[list[CandidateResult]] = [[] for _ in range(4)]
-    models: dict[str, ValveModel] = {'reference': ref.model}
-    for cand in cands:
-        have = set()
-        for e in ref.model.effects:
-            if type(e) is cand.cls:
-                have |= set(e.joints)
-        joints = [j for j in cand.joints if j not in have]
-        if not joints:
-            continue
-        if cand.coupled and have:
-            continue
-        try:
-            fitted, joints = _fit_candidate(ref_ee, cand, joints, fit_data, ctx)
-        except (ValueError, KeyError) as exc:
-            skipped[cand.name] = f'not applicable: {exc}'
-            continue
-        mc = fitted.model
-        if config.polish:
-            mc = refine(mc, free_names(mc, joints), fit_data, max_nfev=40, integrate=True).model
-        models[cand.name] = mc
-        ev_c = evaluate(mc, ds, data=held)
-        idx = [JOINT_NAMES.index(j) for j in joints]
-        res_c = {r.joint: r for r in analyse(mc, all_data, config.analysis, idx)}
-        name = _effect_name(mc, cand)
-        for j in idx:
-            joint = JOINT_NAMES[j]
-            params = _joint_params(mc, name, joint)
-            summary, extra = summarise(cand.name, params, mc, joint)
-            n_new = sum(1 for p in cand.cls.params if p.per_joint and p.name not in cand.fixed)
-            df2 = max(n_fit[j] - p_ref[j] - n_new, 1)
-            drop = ref_ee.rss[j] - fitted.rss[j]
-            if drop > 0 and fitted.rss[j] > 0 and n_new > 0:
-                f_stat = (drop / n_new) / (fitted.rss[j] / df2)
-                p_val = float(stats.f.sf(f_stat, n_new, df2))
-            else:
-                p_val = 1.0
-            before, after = float(ev_ref.free_run.rmse[j]), float(ev_c.free_run.rmse[j])
-            r = CandidateResult(joint, cand.name, f'{cand.term}@{joint}' if not cand.coupled else
-                                f'{cand.term}@{",".join(joints)}',
-                                {**params, **extra}, summary, before, after, float(ev_ref.one_step.rmse[j]),
-                                float(ev_c.one_step.rmse[j]), p_val)
-            r.removes = [k for k in res_ref[j].structure if k not in res_c[joint].structure]
-            r.significant = (r.reduction >= config.min_reduction and before - after >= config.min_cut
-                             and p_val < config.p_max and r.one_step_after <= 1.01 * r.one_step_before)
-            if r.significant:
-                r.evidence = evidence(cand, r, res_ref[j], ref.model, ds.dt)
-            results[j].append(r)
-    joints_out = []
-    for j, joint in enumerate(JOINT_NAMES):
-        ranked = _rank(results[j], config.tie)
-        missing = next((c for c in ranked if c.significant), None)
-        removed = {k for c in ranked if c.significant for k in c.removes}
-        left = []
-        for k in res_ref[j].structure:
-            if k in removed:
-                continue
-            # a candidate that removes it and improves the one-step fit, but not the free run
-            step_only = [c for c in ranked if k in c.removes and c.p_value < config.p_max
-                         and c.one_step_after < c.one_step_before]
-            left.append({'variable': k, 'label': _structure_label(k, res_ref[j], ds.dt),
-                         'text': _unexplained_text(joint, k, res_ref[j], ds.dt, missing,
-                                                   step_only[0] if step_only else None),
-                         'one_step_only': step_only[0].effect if step_only else None})
-        left.sort(key=lambda d: -_strength(d['variable'], res_ref[j]))
-        # with a missing effect found, what its fit does not remove may go with the next round's effect
-        not_explained, remaining = (left, []) if missing is None else ([], left)
-        if missing is not None:
-            verdict = f'missing: {missing.effect} ({missing.summary})'
-        elif not_explained:
-            verdict = 'no known effect cuts the error, but the residual still depends on ' + \
-                      ', '.join(ne['label'] for ne in not_explained)
-        else:
-            verdict = (f'nothing missing: no candidate cuts the held-out free-run RMSE by >= '
-                       f'{100 * config.min_reduction:.0f}% and the residual shows no structure')
-        joints_out.append(JointDiagnosis(joint, _metrics(ev_given, j), _metrics(ev_ref, j), res_ref[j], ranked,
-                                         missing, not_explained, verdict, remaining))
-    return Diagnosis(spec, given, ref.model, joints_out, skipped, ds.summary(), config, models, notes)
+    results, models = _try_candidates(ref, cands, views, res_ref, config, skipped)
+    joints = [_joint_diagnosis(j, results[j], res_ref[j], ref, config, ds.dt) for j in range(4)]
+    return Diagnosis(ref.given_fit.spec, ref.given_fit.model, ref.model, joints, skipped, ds.summary(), config,
+                     models, ref.notes)
 
 
-def _fit_candidate(ref: Refined, cand: Candidate, joints: list[str], data: OneStep, ctx) -> tuple[Refined, list[str]]:
+def _fit_candidate(ref: Refined, cand: Candidate, joints: list[str], data: SegmentSet, ctx: Context
+                   ) -> tuple[Refined, list[str]]:
     """Reference + candidate on ``joints``, fitted. A coupled effect keeps only the joints it helps: while some
     joint's one-step fit does not improve, the one it suits least is taken out and it is fitted again
     (backward elimination down to two joints)."""

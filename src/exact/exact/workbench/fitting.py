@@ -2,8 +2,9 @@
 
 The error fitted is the one-step velocity error of ``ValveModel.predict_velocity`` driven by the recorded
 valve commands at the measured positions, against the forward-difference velocity of the measured
-positions (``exact.workbench.data``). It is fast (the model is evaluated vectorised over a whole recording)
-and, because the commands are known exactly, unbiased by position noise.
+positions (``exact.workbench.data.SegmentSet``, the data every fit and score takes). It is fast (the model
+is evaluated vectorised over a whole recording) and, because the commands are known exactly, unbiased by
+position noise.
 
 How a structure is fitted (``fit_model``):
 
@@ -13,8 +14,7 @@ How a structure is fitted (``fit_model``):
    correction of each joint's prediction, which stands in for refitting the base), its discrete parameters
    (delays) are swept over their whole grid (the two best refined), then least squares refines it together
    with the base and the other effects of the same joints.
-3. All continuous parameters together (``levenberg_marquardt``); each delay is re-checked one step either
-   side.
+3. All continuous parameters together; each delay is re-checked one step either side.
 4. Free-run polish: the continuous parameters once more on the integrated one-step error, the position
    error of the model's velocities integrated from the measured start of each segment (output error; for
    white position noise the maximum-likelihood criterion, while the one-step error of differenced positions
@@ -23,10 +23,12 @@ How a structure is fitted (``fit_model``):
 5. A ``noise`` effect in the spec gets its std from the residual: differencing positions with white noise of
    std s gives a velocity residual whose lag-1 autocovariance is -s^2 / dt^2.
 
-Joints are separable unless an effect couples them (flow sharing) or a global parameter is free: the
-Jacobian is then dense, else block diagonal, and finite differences perturb one parameter of every joint at
-once (as many model evaluations per Jacobian as one joint has parameters). Parameters given in the spec or
-in a YAML are used as start values and skip the grid; ``fix`` holds parameters at their values.
+Every least-squares step runs on the one fitting engine, ``exact.hydraulics.fit.least_squares`` (bounded
+Levenberg-Marquardt). Joints are separable unless an effect couples them (flow sharing) or a global parameter
+is free: the Jacobian is then dense, else block diagonal, and finite differences perturb one parameter of
+every joint at once (as many model evaluations per Jacobian as one joint has parameters). Parameters given
+in the spec or in a YAML are used as start values and skip the grid; ``fix`` holds parameters at their
+values.
 """
 
 from __future__ import annotations
@@ -41,9 +43,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from exact.constants import JOINT_NAMES
-from exact.hydraulics import FitData, ValveModel, fit_linear
+from exact.hydraulics import ValveModel, fit_linear
+from exact.hydraulics.fit import least_squares
 from exact.workbench.candidates import Candidate, Context, candidate_for
-from exact.workbench.data import Dataset, DataWarning, Segment
+from exact.workbench.data import Dataset, DataWarning, SegmentSet, as_view
 from exact.workbench.spec import ModelSpec, parse_spec
 
 #: Default of the free-run polish (step 4).
@@ -52,85 +55,6 @@ POLISH = False
 
 class FitError(ValueError):
     """A model cannot be fitted to these data (the message says why)."""
-
-
-# ---------------------------------------------------------------------------------------------------------
-# one-step data
-
-
-class OneStep:
-    """One-step data of some segments: per segment a ``FitData``, stacked targets, weights and variables.
-
-    Attributes:
-        records: One ``FitData`` per segment (valve[n], q[n], qdot[n] = (q[n+1] - q[n]) / dt).
-        y: Measured velocities (M, 4) [rad/s], all segments stacked.
-        w: Weights (M, 4): 0 where a sample is left out (near a joint limit), else 1.
-        valve: Commands (M, 4) [counts]; q: positions (M, 4) [rad]; payload: (M,) or None.
-        t: Session time (M,) [s] (since the earliest segment's start).
-        starts: Start index of each segment in the stacked arrays (len(records) + 1 entries).
-    """
-
-    def __init__(self, ds: Dataset, segments: Sequence[Segment]) -> None:
-        if not segments:
-            raise FitError('no segments to fit or evaluate')
-        self.dt = ds.dt
-        self.segments = list(segments)
-        self.records = []
-        weights = []
-        for s in segments:
-            pl = None if s.payload is None else s.payload[:-1]
-            self.records.append(FitData(s.valve[:-1], s.velocity(ds.dt), s.q[:-1], pl))
-            weights.append((~ds.at_limit(s)).astype(float))
-        self.y = np.concatenate([r.qdot for r in self.records])
-        self.w = np.concatenate(weights)
-        self.valve = np.concatenate([r.valve for r in self.records])
-        self.q = np.concatenate([r.q for r in self.records])
-        self.payload = None if any(r.payload is None for r in self.records) else \
-            np.concatenate([r.payload for r in self.records])
-        t_first = min(float(s.t[0]) for s in segments)
-        self.t = np.concatenate([s.t[:-1] - t_first for s in segments])
-        self.starts = np.cumsum([0] + [len(r.qdot) for r in self.records])
-        self.n = len(self.y)
-
-    def predict(self, model: ValveModel) -> np.ndarray:
-        """One-step velocities (M, 4) [rad/s], each segment from the reset state."""
-        out = [model.predict_velocity(r.valve, r.q, r.payload) for r in self.records]
-        return np.concatenate(out) if len(out) > 1 else out[0]
-
-    def residual(self, model: ValveModel) -> np.ndarray:
-        """Measured minus predicted velocity (M, 4) [rad/s] (unweighted)."""
-        return self.y - self.predict(model)
-
-    def rss(self, model: ValveModel) -> np.ndarray:
-        """Weighted residual sum of squares per joint (4,) [(rad/s)^2]."""
-        return np.sum(self.w * self.residual(model) ** 2, axis=0)
-
-    def integrated(self, r: np.ndarray, cols: Sequence[int]) -> np.ndarray:
-        """Position errors [rad] from one-step residuals ``r`` (M, len(cols)) [rad/s] of joints ``cols``.
-
-        ``out[n] = dt * sum(r[k..n])``: the error of q[n+1] when the model's velocities are integrated from the
-        measured position at the start of the run k (a segment start, or the sample after one left out near a
-        joint limit); the positions the model's effects depend on are the measured ones.
-        """
-        w = self.w[:, cols] > 0
-        rr = np.where(w, r, 0.0) * self.dt
-        out = np.empty_like(rr)
-        idx_all = np.arange(self.n)
-        for k in range(rr.shape[1]):
-            reset = ~w[:, k]
-            reset[self.starts[:-1]] = True
-            c = np.cumsum(rr[:, k])
-            anchor = np.maximum.accumulate(np.where(reset, idx_all, 0))
-            out[:, k] = c - (c - rr[:, k])[anchor]
-        return out
-
-    def speed(self) -> np.ndarray:
-        """99th percentile of |measured velocity| per joint (4,) [rad/s]."""
-        return np.array([np.percentile(np.abs(self.y[self.w[:, j] > 0, j]), 99) if np.any(self.w[:, j] > 0)
-                         else 0.0 for j in range(4)])
-
-    def context(self) -> Context:
-        return Context(speed=self.speed(), has_payload=self.payload is not None)
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -210,128 +134,31 @@ class Refined:
     message: str = ''
 
 
-def refine(model: ValveModel, names: Sequence[str], data: OneStep, max_nfev: int = 60,
+def refine(model: ValveModel, names: Sequence[str], data: SegmentSet, max_nfev: int = 60,
            coupled: bool | None = None, integrate: bool = False) -> Refined:
-    """Least-squares fit of the continuous parameters ``names``; ``model`` unchanged.
+    """Least-squares fit of the continuous parameters ``names`` (``exact.hydraulics.fit.least_squares``, at most
+    ``max_nfev`` iterations); ``model`` unchanged.
 
     The error is the one-step velocity error, or with ``integrate`` its running integral, the position error
-    of velocities integrated from the measured start of each segment (``OneStep.integrated``: the free-run
-    criterion, with position-dependent effects evaluated at the measured positions). ``Refined.rss`` is
-    always the one-step RSS.
+    of velocities integrated from the measured start of each segment (``SegmentSet.integrated``: the free-run
+    criterion, with position-dependent effects evaluated at the measured positions). Uncoupled parameters
+    give a block-diagonal Jacobian (one block per joint). ``Refined.rss`` is always the one-step RSS.
     """
-    fitted = model.copy()
     names = list(names)
     if not names:
-        return Refined(fitted, data.rss(fitted))
-    coupled = is_coupled(fitted, names) if coupled is None else coupled
-    x0 = fitted.get_params(names)
-    lo, hi = fitted.param_bounds(names)
-    x0 = np.clip(x0, lo, hi)
-    scale = np.where(np.abs(x0) > 1e-12, np.abs(x0), 1.0)
+        return Refined(model.copy(), data.rss(model))
+    coupled = is_coupled(model, names) if coupled is None else coupled
     pj = [joint_of(n) for n in names]
-    if coupled:
-        rows = list(range(4))
-    else:
-        rows = sorted({j for j in pj if j is not None})
+    rows = list(range(4)) if coupled else sorted({j for j in pj if j is not None})
     sw = np.sqrt(data.w[:, rows])
-    m = data.n
-    block = {j: slice(i * m, (i + 1) * m) for i, j in enumerate(rows)}
-    if coupled:
-        groups = [[i] for i in range(len(names))]
-    else:
-        per_joint: dict[int, list[int]] = {}
-        for i, j in enumerate(pj):
-            per_joint.setdefault(j, []).append(i)
-        depth = max(len(v) for v in per_joint.values())
-        groups = [[v[k] for v in per_joint.values() if k < len(v)] for k in range(depth)]
-    cache: dict[str, np.ndarray] = {}
 
-    def fun(z: np.ndarray) -> np.ndarray:
-        fitted.set_params(np.clip(z * scale, lo, hi), names)
-        r = data.y[:, rows] - data.predict(fitted)[:, rows]
-        r = (data.integrated(r, rows) if integrate else r * sw).ravel(order='F')
-        cache['z'], cache['f'] = z.copy(), r
-        return r
+    def residual(m: ValveModel) -> np.ndarray:
+        r = data.y[:, rows] - data.predict(m)[:, rows]
+        return data.integrated(r, rows) if integrate else r * sw
 
-    def jac(z: np.ndarray) -> np.ndarray:
-        f0 = cache['f'] if 'z' in cache and np.array_equal(cache['z'], z) else fun(z)
-        jm = np.zeros((len(f0), len(z)))
-        for g in groups:
-            h = 1e-6 * np.maximum(np.abs(z[g]), 1.0)
-            up = z[g] + h > hi[g] / scale[g]
-            h = np.where(up, -h, h)
-            z2 = z.copy()
-            z2[g] += h
-            f1 = fun(z2)
-            for i, hi_ in zip(g, h):
-                if coupled:
-                    jm[:, i] = (f1 - f0) / hi_
-                else:
-                    sl = block[pj[i]]
-                    jm[sl, i] = (f1[sl] - f0[sl]) / hi_
-        return jm
-
-    z, nfev, ok, msg = levenberg_marquardt(fun, jac, x0 / scale, lo / scale, hi / scale, max_nfev)
-    fitted.set_params(_snap(np.clip(z * scale, lo, hi), lo, hi), names)
-    fitted.reset()
-    return Refined(fitted, data.rss(fitted), nfev, ok, msg)
-
-
-def _snap(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """Values within 1e-9 (relative) of a bound set onto it."""
-    tol = 1e-9 * np.maximum(1.0, np.abs(x))
-    x = np.where(np.abs(x - lo) <= tol, lo, x)
-    return np.where(np.abs(x - hi) <= tol, hi, x)
-
-
-def levenberg_marquardt(fun, jac, z0: np.ndarray, lo: np.ndarray, hi: np.ndarray, max_iter: int = 60,
-                        tol: float = 1e-10) -> tuple[np.ndarray, int, bool, str]:
-    """Bounded Levenberg-Marquardt on 0.5 ||fun(z)||^2 with the normal equations (few parameters, many rows).
-
-    Marquardt's diagonal scaling; parameters at a bound whose gradient points outwards are held there for
-    the step (projected LM). Returns (z, function evaluations, converged, message).
-    """
-    z = np.clip(np.asarray(z0, dtype=float), lo, hi)
-    f = fun(z)
-    cost = float(f @ f)
-    lam = 1e-3
-    nfev = 1
-    for _ in range(max_iter):
-        jm = jac(z)
-        a = jm.T @ jm
-        g = jm.T @ f
-        active = ((z <= lo) & (g > 0)) | ((z >= hi) & (g < 0))
-        free = ~active
-        if not free.any() or np.max(np.abs(g[free])) <= 1e-14 * max(cost, 1e-300):
-            return z, nfev, True, 'gradient zero'
-        af, gf = a[np.ix_(free, free)], g[free]
-        diag = np.maximum(np.diag(af), 1e-12 * max(float(np.max(np.diag(af))), 1e-300))
-        improved = False
-        for _ in range(12):
-            try:
-                step = np.linalg.solve(af + lam * np.diag(diag), -gf)
-            except np.linalg.LinAlgError:
-                lam *= 10.0
-                continue
-            z_new = z.copy()
-            z_new[free] += step
-            z_new = np.clip(z_new, lo, hi)
-            f_new = fun(z_new)
-            nfev += 1
-            c_new = float(f_new @ f_new)
-            if c_new < cost:
-                rel = (cost - c_new) / max(cost, 1e-300)
-                moved = float(np.max(np.abs(z_new - z) / np.maximum(np.abs(z), 1e-8)))
-                z, f, cost = z_new, f_new, c_new
-                lam = max(lam * 0.3, 1e-9)
-                improved = True
-                if rel < tol or moved < tol:
-                    return z, nfev, True, 'converged'
-                break
-            lam *= 10.0
-        if not improved:
-            return z, nfev, True, 'no further decrease'
-    return z, nfev, False, 'iteration limit'
+    sol = least_squares(model, names, residual, columns=None if coupled else [rows.index(j) for j in pj],
+                        max_iter=max_nfev)
+    return Refined(sol.model, data.rss(sol.model), sol.nfev, sol.success, sol.message)
 
 
 def affine_rss(y: np.ndarray, p: np.ndarray, w: np.ndarray) -> np.ndarray:
@@ -346,7 +173,7 @@ def affine_rss(y: np.ndarray, p: np.ndarray, w: np.ndarray) -> np.ndarray:
     return np.where(spp > 1e-300, syy - syp ** 2 / np.maximum(spp, 1e-300), syy)
 
 
-def scan(model: ValveModel, points: Sequence[dict[str, float]], data: OneStep) -> np.ndarray:
+def scan(model: ValveModel, points: Sequence[dict[str, float]], data: SegmentSet) -> np.ndarray:
     """Affine-corrected one-step RSS (P, 4) of ``model`` with each point's parameter values set."""
     work = model.copy()
     out = np.empty((len(points), 4))
@@ -360,7 +187,7 @@ def scan(model: ValveModel, points: Sequence[dict[str, float]], data: OneStep) -
 # one effect
 
 
-def init_effect(model: ValveModel, effect_name: str, data: OneStep, ctx: Context, given: set[str] = frozenset(),
+def init_effect(model: ValveModel, effect_name: str, data: SegmentSet, ctx: Context, given: set[str] = frozenset(),
                 fix: Sequence[str] = (), free: Sequence[str] = (), max_nfev: int = 60) -> Refined:
     """Start values and fit of one effect already in ``model`` (see the module docstring, step 2).
 
@@ -476,14 +303,14 @@ class FitOutcome:
     fitted: bool = True
 
 
-def _check_model_data(model: ValveModel, ds: Dataset, fitting: bool) -> list[str]:
+def _check_model_data(model: ValveModel, data: SegmentSet, fitting: bool) -> list[str]:
     """Errors for a model the data cannot fit; notes (also warned) for one used as given."""
-    if abs(model.dt - ds.dt) > 1e-12:
-        raise FitError(f'model dt = {model.dt} s differs from the data grid dt = {ds.dt} s (load the data with '
-                       f'dt={model.dt} or use a model with dt={ds.dt})')
+    if abs(model.dt - data.dt) > 1e-12:
+        raise FitError(f'model dt = {model.dt} s differs from the data grid dt = {data.dt} s (load the data with '
+                       f'dt={model.dt} or use a model with dt={data.dt})')
     users = [e.name for e in model.effects if type(e).type_name == 'payload' or
              (e.plugin is not None and getattr(type(e), 'fit_needs_payload', False))]
-    if users and not ds.has_payload:
+    if users and not data.has_payload:
         if fitting:
             raise FitError(f'effects {users} need a payload measure, but the bags carry none (give --payload-topic '
                            f'/ LoadOptions.payload_topic)')
@@ -493,7 +320,7 @@ def _check_model_data(model: ValveModel, ds: Dataset, fitting: bool) -> list[str
     return []
 
 
-def noise_std(model: ValveModel, data: OneStep) -> np.ndarray:
+def noise_std(model: ValveModel, data: SegmentSet) -> np.ndarray:
     """Position-noise std per joint (4,) [rad] from the lag-1 autocovariance of the one-step residual."""
     r = data.residual(model) * (data.w > 0)
     c1 = np.zeros(4)
@@ -505,101 +332,129 @@ def noise_std(model: ValveModel, data: OneStep) -> np.ndarray:
     return data.dt * np.sqrt(np.maximum(-gamma, 0.0))
 
 
-def fit_model(spec: str | ModelSpec | ValveModel, ds: Dataset, fix: Sequence[str] = (), free: Sequence[str] = (),
-              refit: bool = True, data: OneStep | None = None, polish: bool = POLISH) -> FitOutcome:
-    """Fit a model structure on the fit episodes of ``ds``.
+def context(data: SegmentSet) -> Context:
+    """What the candidates' start grids scale with: the measured speeds and whether there is a payload."""
+    return Context(speed=data.speed(), has_payload=data.payload is not None)
+
+
+def one_step_rmse(model: ValveModel, data: SegmentSet) -> np.ndarray:
+    """Weighted one-step RMS error per joint (4,) [rad/s]."""
+    return np.sqrt(data.rss(model) / np.maximum(data.w.sum(0), 1))
+
+
+def _rebuilt(src: ValveModel, base, effects, description: str | None = None) -> ValveModel:
+    """A model with ``src``'s identity (dt, name, payload unit) on copies of ``base`` and ``effects``."""
+    return ValveModel(copy.deepcopy(base), [copy.deepcopy(x) for x in effects], dt=src.dt, name=src.name,
+                      description=src.description if description is None else description,
+                      payload_unit=src.payload_unit)
+
+
+def _base_line(src: ValveModel, data: SegmentSet, given: set[str], fix: Sequence[str]) -> ValveModel:
+    """Step 1: the base of ``src`` alone, its Eq. 1 line fitted in closed form (given and fixed values kept)."""
+    work = _rebuilt(src, src.base, [])
+    if all(f'base.{j}.{p}' in given for j in JOINT_NAMES for p in ('a', 'b')):
+        return work
+    opts = work.base.options
+    a, b = fit_linear(data.valve, data.y, unit=opts.unit, step_s=opts.step_s, mask=data.w > 0)
+    vals = {f'base.{j}.a': a[i] for i, j in enumerate(JOINT_NAMES)}
+    vals.update({f'base.{j}.b': b[i] for i, j in enumerate(JOINT_NAMES)})
+    work.set_params({k: v for k, v in vals.items() if not any(fnmatch.fnmatchcase(k, p) for p in fix)})
+    return work
+
+
+def _delay_neighbours(work: ValveModel, result: Refined, names: list[str], data: SegmentSet, given: set[str],
+                      fix: Sequence[str]) -> ValveModel:
+    """Step 3's delay check: every fitted delay one step either side, kept per joint where it fits better."""
+    discrete = [k for k in work.params() if k.partition('.')[0] != 'base' and k not in given
+                and not any(fnmatch.fnmatchcase(k, p) for p in fix) and work.param_spec(k).discrete]
+    for step in (-1, 1) if discrete else ():
+        trial = work.copy()
+        vals = {}
+        for k in discrete:
+            v = trial.params()[k] + step * trial.dt
+            spec_k = trial.param_spec(k)
+            if spec_k.lower - 1e-9 <= v <= spec_k.upper + 1e-9:
+                vals[k] = round(v / trial.dt) * trial.dt
+        if not vals:
+            continue
+        trial.set_params(vals)
+        tr = refine(trial, names, data, max_nfev=60)
+        better = [j for j in range(4) if tr.rss[j] < result.rss[j] * (1 - 1e-9)]
+        if better and not is_coupled(work, names):
+            copy_joints(work, tr.model, better)
+            result = Refined(work, data.rss(work))
+        elif better and tr.rss.sum() < result.rss.sum():
+            work, result = tr.model, tr
+    return work
+
+
+def _bound_notes(model: ValveModel, names: list[str]) -> list[str]:
+    """A note for every fitted parameter that ended at one of its bounds."""
+    notes = []
+    lo, hi = model.param_bounds(names)
+    for n, v, a, b in zip(names, model.get_params(names), lo, hi):
+        if (np.isfinite(a) and abs(v - a) <= 1e-9 * max(1.0, abs(a))) or \
+                (np.isfinite(b) and abs(v - b) <= 1e-9 * max(1.0, abs(b))):
+            notes.append(f'{n} = {v:.6g} ended at a bound of [{a:g}, {b:g}]')
+    return notes
+
+
+def _measurement_effects(final: ValveModel, data: SegmentSet, given: set[str]) -> list[str]:
+    """Step 5: the std of a ``noise`` effect from the residual (given values kept); returns the notes."""
+    notes = []
+    for e in final.effects:
+        if e.stage != 'measurement' or type(e).type_name != 'noise':
+            continue
+        std = noise_std(final, data)
+        vals = {f'{e.name}.{j}.std': float(std[JOINT_NAMES.index(j)]) for j in e.joints
+                if f'{e.name}.{j}.std' not in given}
+        final.set_params(vals)
+        if vals:
+            notes.append('noise std from the residual: ' + ', '.join(f'{k.split(".")[1]} {v * 1e3:.2f} mrad'
+                                                                     for k, v in vals.items()))
+    return notes
+
+
+def fit_model(spec: str | ModelSpec | ValveModel, data: Dataset | SegmentSet, fix: Sequence[str] = (),
+              free: Sequence[str] = (), refit: bool = True, polish: bool = POLISH) -> FitOutcome:
+    """Fit a model structure (the steps of the module docstring).
 
     Args:
         spec: Model spec text (``exact.workbench.spec``), a parsed ``ModelSpec`` or a ``ValveModel``.
-        ds: The data (fit episodes are used).
+        data: The segments to fit: a ``SegmentSet``, or a ``Dataset`` (its fit episodes, ``Dataset.view('fit')``).
         fix: Parameter names/patterns held at their values ('delay.*', 'base.swing.*').
         free: Patterns fitted even if the effect holds them fixed for identifiability.
         refit: False: a spec that is exactly a plant/YAML (or a ValveModel) is returned as it is.
-        data: Precomputed one-step data of the fit set (saves time when fitting many specs).
         polish: Step 4 (free-run polish) on or off.
 
     Returns:
         ``FitOutcome`` with the fitted copy.
     """
     t_start = time.perf_counter()
-    ms = spec if isinstance(spec, ModelSpec) else parse_spec(spec, ds.dt)
+    data = as_view(data, 'fit')
+    ms = spec if isinstance(spec, ModelSpec) else parse_spec(spec, data.dt)
     as_given = ms.fixed and not refit
-    given_notes = _check_model_data(ms.model, ds, fitting=not as_given)
-    data = data if data is not None else OneStep(ds, ds.fit)
+    given_notes = _check_model_data(ms.model, data, fitting=not as_given)
     if as_given:
         m = ms.model.copy()
-        return FitOutcome(ms.text, m, np.sqrt(data.rss(m) / np.maximum(data.w.sum(0), 1)), [], given_notes,
-                          time.perf_counter() - t_start, fitted=False)
+        return FitOutcome(ms.text, m, one_step_rmse(m, data), [], given_notes, time.perf_counter() - t_start,
+                          fitted=False)
     given = set(ms.given)
     src = ms.model.copy()
-    ctx = data.context()
-    base = copy.deepcopy(src.base)
-    work = ValveModel(base, [], dt=src.dt, name=src.name, description=src.description, payload_unit=src.payload_unit)
-    base_keys = [f'base.{j}.{p}' for j in JOINT_NAMES for p in ('a', 'b')]
-    if not all(k in given for k in base_keys):
-        mask = data.w > 0
-        a, b = fit_linear(data.valve, data.y, unit=base.options.unit, step_s=base.options.step_s, mask=mask)
-        vals = {f'base.{j}.a': a[i] for i, j in enumerate(JOINT_NAMES)}
-        vals.update({f'base.{j}.b': b[i] for i, j in enumerate(JOINT_NAMES)})
-        vals = {k: v for k, v in vals.items() if not any(fnmatch.fnmatchcase(k, p) for p in fix)}
-        work.set_params(vals)
-    motion = [e for e in src.effects if e.stage != 'measurement']
-    measurement = [e for e in src.effects if e.stage == 'measurement']
-    for e in motion:
-        work = ValveModel(copy.deepcopy(work.base), [copy.deepcopy(x) for x in (*work.effects, e)], dt=src.dt,
-                          name=src.name, description=src.description, payload_unit=src.payload_unit)
+    ctx = context(data)
+    work = _base_line(src, data, given, fix)
+    for e in [e for e in src.effects if e.stage != 'measurement']:
+        work = _rebuilt(src, work.base, (*work.effects, e))
         work = init_effect(work, e.name, data, ctx, given, fix, free).model
     names = free_names(work, JOINT_NAMES, fix, free)
     result = refine(work, names, data, max_nfev=100)
-    work = result.model
-    # delays: one step either side
-    discrete: list[str] = []
-    for key in work.params():
-        eff = key.partition('.')[0]
-        if eff == 'base' or key in given or any(fnmatch.fnmatchcase(key, p) for p in fix):
-            continue
-        if work.param_spec(key).discrete:
-            discrete.append(key)
-    if discrete:
-        for step in (-1, 1):
-            trial = work.copy()
-            vals = {}
-            for k in discrete:
-                v = trial.params()[k] + step * trial.dt
-                spec_k = trial.param_spec(k)
-                if spec_k.lower - 1e-9 <= v <= spec_k.upper + 1e-9:
-                    vals[k] = round(v / trial.dt) * trial.dt
-            if not vals:
-                continue
-            trial.set_params(vals)
-            tr = refine(trial, names, data, max_nfev=60)
-            better = [j for j in range(4) if tr.rss[j] < result.rss[j] * (1 - 1e-9)]
-            if better and not is_coupled(work, names):
-                copy_joints(work, tr.model, better)
-                result = Refined(work, data.rss(work))
-            elif better and tr.rss.sum() < result.rss.sum():
-                work, result = tr.model, tr
+    work = _delay_neighbours(result.model, result, names, data, given, fix)
     if polish:  # the same parameters on the integrated (position) error, what free runs are scored on
         work = refine(work, names, data, max_nfev=40, integrate=True).model
-    notes = []
-    lo, hi = work.param_bounds(names)
-    for n, v, a, b in zip(names, work.get_params(names), lo, hi):
-        if (np.isfinite(a) and abs(v - a) <= 1e-9 * max(1.0, abs(a))) or \
-                (np.isfinite(b) and abs(v - b) <= 1e-9 * max(1.0, abs(b))):
-            notes.append(f'{n} = {v:.6g} ended at a bound of [{a:g}, {b:g}]')
-    final_effects = [copy.deepcopy(x) for x in work.effects] + [copy.deepcopy(x) for x in measurement]
-    final = ValveModel(copy.deepcopy(work.base), final_effects, dt=src.dt, name=src.name,
-                       description=src.description or f'fitted by exact model fit: {ms.text}',
-                       payload_unit=src.payload_unit)
-    for e in measurement:
-        if type(e).type_name == 'noise':
-            std = noise_std(final, data)
-            vals = {f'{e.name}.{j}.std': float(std[JOINT_NAMES.index(j)]) for j in e.joints
-                    if f'{e.name}.{j}.std' not in given}
-            final.set_params(vals)
-            if vals:
-                notes.append('noise std from the residual: ' + ', '.join(f'{k.split(".")[1]} {v * 1e3:.2f} mrad'
-                                                                         for k, v in vals.items()))
+    notes = _bound_notes(work, names)
+    measurement = [e for e in src.effects if e.stage == 'measurement']
+    final = _rebuilt(src, work.base, (*work.effects, *measurement),
+                     src.description or f'fitted by exact model fit: {ms.text}')
+    notes += _measurement_effects(final, data, given)
     final.reset()
-    rmse = np.sqrt(data.rss(final) / np.maximum(data.w.sum(0), 1))
-    return FitOutcome(ms.text, final, rmse, names, notes, time.perf_counter() - t_start)
+    return FitOutcome(ms.text, final, one_step_rmse(final, data), names, notes, time.perf_counter() - t_start)

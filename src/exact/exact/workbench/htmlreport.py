@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from exact.constants import JOINT_NAMES
-from exact.workbench.diagnosis import Diagnosis
-from exact.workbench.metrics import Comparison
+from exact.workbench.diagnosis import DiagnoseConfig, Diagnosis, diagnose
+from exact.workbench.metrics import Comparison, compare
 
 _CSS = '''
 body { font-family: sans-serif; margin: 24px auto; max-width: 1200px; color: #222; }
@@ -239,9 +239,6 @@ def report(ds, models: Sequence, path: str | Path, diagnose_model: int = -1, can
 
     Returns (path, comparison, diagnosis).
     """
-    from exact.workbench.diagnosis import DiagnoseConfig, diagnose
-    from exact.workbench.metrics import compare
-
     comp = compare(ds, models, polish=polish)
     diag = diagnose(ds, comp.fits[diagnose_model].model, candidates=candidates, config=DiagnoseConfig(polish=polish))
     diag.spec = comp.fits[diagnose_model].spec

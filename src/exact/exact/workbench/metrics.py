@@ -22,8 +22,8 @@ import numpy as np
 
 from exact.constants import JOINT_NAMES
 from exact.hydraulics import ValveModel
-from exact.workbench.data import Dataset, Segment
-from exact.workbench.fitting import POLISH, FitOutcome, OneStep, fit_model
+from exact.workbench.data import Dataset, Segment, SegmentSet, as_view
+from exact.workbench.fitting import POLISH, FitOutcome, fit_model
 from exact.workbench.spec import ModelSpec
 
 
@@ -131,16 +131,14 @@ class Evaluation:
     traces: list[tuple[str, np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list)
 
 
-def evaluate(model: ValveModel, ds: Dataset, segments: Sequence[Segment] | None = None,
-             data: OneStep | None = None) -> Evaluation:
-    """Free-run and one-step scores of ``model`` on ``segments`` (default: the held-out ones)."""
-    segments = list(ds.heldout if segments is None else segments)
-    sims = [free_run(model, s, ds.limits) for s in segments]
-    free = Metrics.of([s.q for s in segments], sims)
-    data = data if data is not None else OneStep(ds, segments)
-    pred = data.predict(model)
-    one = Metrics.of([data.y], [pred], [data.w])
-    traces = [(s.name, s.t - s.t[0], s.q, q) for s, q in zip(segments, sims)]
+def evaluate(model: ValveModel, data: SegmentSet | Dataset) -> Evaluation:
+    """Free-run and one-step scores of ``model`` on ``data``: a ``SegmentSet``, or a ``Dataset`` (its held-out
+    episodes, ``Dataset.view('heldout')``). Free runs stop a joint at the data's joint limits."""
+    data = as_view(data, 'heldout')
+    sims = [free_run(model, s, data.limits) for s in data.segments]
+    free = Metrics.of([s.q for s in data.segments], sims)
+    one = Metrics.of([data.y], [data.predict(model)], [data.w])
+    traces = [(s.name, s.t - s.t[0], s.q, q) for s, q in zip(data.segments, sims)]
     return Evaluation(free, one, traces)
 
 
@@ -200,8 +198,6 @@ def compare(ds: Dataset, specs: Sequence[str | ModelSpec | ValveModel], refit: b
     ``exact.workbench.fitting``) and score them all on the held-out episodes."""
     if not specs:
         raise ValueError('compare: give at least one model')
-    fit_data = OneStep(ds, ds.fit)
-    held = OneStep(ds, ds.heldout)
-    fits = [fit_model(s, ds, refit=refit, data=fit_data, polish=polish) for s in specs]
-    evals = [evaluate(f.model, ds, data=held) for f in fits]
+    fits = [fit_model(s, ds.view('fit'), refit=refit, polish=polish) for s in specs]
+    evals = [evaluate(f.model, ds.view('heldout')) for f in fits]
     return Comparison(fits, evals, ds.summary())

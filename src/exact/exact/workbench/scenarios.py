@@ -42,6 +42,8 @@ from exact.hydraulics import PAPER_COEFFS
 from exact.workbench.data import LoadOptions, load_dataset
 from exact.workbench.diagnosis import Diagnosis, diagnose
 from exact.workbench.excitation import ExcitationConfig, excite
+from exact.workbench.fitting import fit_model
+from exact.workbench.metrics import evaluate
 
 EFFECTS = ('delay', 'dead_zone', 'saturation', 'asymmetry', 'flow_sharing', 'geometry')
 #: Sensor noise of the scenarios [rad] (as the realistic plant: encoder on the swing, inclinometers elsewhere)
@@ -238,9 +240,6 @@ def run_rounds(terms: list[str], seed: int, episodes: int = 8, steps: int = 300,
     Returns the effects found per round (the first-ranked significant candidate over all joints), the
     diagnoses and the held-out free-run RMSE (4,) [rad] of each round's model.
     """
-    from exact.workbench.fitting import fit_model
-    from exact.workbench.metrics import evaluate
-
     found: list[str] = []
     diags: list[Diagnosis] = []
     errors: list[np.ndarray] = []
