@@ -187,93 +187,105 @@ def scan(model: ValveModel, points: Sequence[dict[str, float]], data: SegmentSet
 # one effect
 
 
+@dataclass
+class _EffectKeys:
+    """The parameter keys of one effect being fitted and which of them a fit may set (``init_effect``)."""
+
+    name: str
+    joints: list[int]
+    given: set[str]
+    fix: Sequence[str]
+    free: Sequence[str]
+
+    def key(self, p: str, j: int | None) -> str:
+        return f'{self.name}.{JOINT_NAMES[j]}.{p}' if j is not None else f'{self.name}.{p}'
+
+    def settable(self, key: str) -> bool:
+        """Not given, and not fixed (unless a ``free`` pattern frees it)."""
+        if key in self.given:
+            return False
+        if any(fnmatch.fnmatchcase(key, p) for p in self.free):
+            return True
+        return not any(fnmatch.fnmatchcase(key, p) for p in self.fix)
+
+
+def _grid_start(work: ValveModel, cand: Candidate, keys: _EffectKeys, data: SegmentSet, ctx: Context
+                ) -> ValveModel:
+    """Step 2's start: the best point of the candidate's grid for the continuous parameters without given
+    values (per joint, or over the joints for a global parameter); a coupled effect, invisible to the scan
+    from most starts, is refined from every point instead."""
+    specs = {p.name: p for p in cand.cls.params}
+    todo = {p: [j for j in (keys.joints if specs[p].per_joint else [None]) if keys.settable(keys.key(p, j))]
+            for p in cand.continuous if p in specs}
+    todo = {p: js for p, js in todo.items() if js}
+    points = []
+    for pt in cand.grid(ctx) if todo else ():
+        vals = {keys.key(p, j): min(max(float(pt[p][0 if j is None else j]), specs[p].lower), specs[p].upper)
+                for p, js in todo.items() if p in pt for j in js}
+        if vals:
+            points.append(vals)
+    if not points:
+        return work
+    if cand.coupled:  # flow sharing: refine its own parameters from every start and keep the best
+        own = sorted({k for pt in points for k in pt})
+        best: Refined | None = None
+        for pt in points:
+            trial = work.copy()
+            trial.set_params(pt)
+            r = refine(trial, own, data, max_nfev=30, coupled=True)
+            if best is None or r.rss[keys.joints].sum() < best.rss[keys.joints].sum():
+                best = r
+        return best.model
+    rss = scan(work, points, data)
+    if any(j is None for js in todo.values() for j in js):
+        work.set_params(points[int(np.argmin(rss[:, keys.joints].sum(axis=1)))])
+    else:
+        for j in keys.joints:
+            work.set_params({k: v for k, v in points[int(np.argmin(rss[:, j]))].items() if joint_of(k) == j})
+    return work
+
+
+def _sweep_discrete(work: ValveModel, cand: Candidate, keys: _EffectKeys, names: list[str], data: SegmentSet,
+                    max_nfev: int) -> ValveModel:
+    """Step 2's discrete parameters (delays): each over its whole grid, the two best refined, the better kept
+    per joint (a coupled effect: over all its joints)."""
+    for p in cand.discrete:
+        ks = [keys.key(p, j) for j in keys.joints if keys.settable(keys.key(p, j))]
+        if not ks:
+            continue
+        grid = work.param_grid(ks[0])
+        order = np.argsort(scan(work, [{k: float(v) for k in ks} for v in grid], data), axis=0)
+        tried: list[Refined] = []
+        for rank in range(min(2, len(grid))):
+            trial = work.copy()
+            trial.set_params({k: float(grid[order[rank, joint_of(k)]]) for k in ks})
+            tried.append(refine(trial, names, data, max_nfev, cand.coupled or None))
+        best = tried[0]
+        for other in tried[1:]:
+            better = [j for j in keys.joints if other.rss[j] < best.rss[j]]
+            if better and not cand.coupled:
+                copy_joints(best.model, other.model, better)
+                best.rss[better] = other.rss[better]
+            elif cand.coupled and other.rss[keys.joints].sum() < best.rss[keys.joints].sum():
+                best = other
+        work = best.model
+    return work
+
+
 def init_effect(model: ValveModel, effect_name: str, data: SegmentSet, ctx: Context, given: set[str] = frozenset(),
                 fix: Sequence[str] = (), free: Sequence[str] = (), max_nfev: int = 60) -> Refined:
     """Start values and fit of one effect already in ``model`` (see the module docstring, step 2).
 
     Parameters named in ``given`` keep their values as start (no grid); the base and the other effects of
-    the effect's joints are refined with it.
+    the effect's joints (of all joints for a coupled effect) are refined with it.
     """
     e = model.effect(effect_name)
     cand = candidate_of(model, effect_name)
-    joints = [JOINT_NAMES.index(j) for j in e.joints]
-    coupled = cand.coupled
-    work = model.copy()
-    specs = {p.name: p for p in type(e).params}
-
-    def pname(p: str, j: int | None) -> str:
-        return f'{e.name}.{JOINT_NAMES[j]}.{p}' if j is not None else f'{e.name}.{p}'
-
-    def allowed(n: str) -> bool:
-        if any(fnmatch.fnmatchcase(n, p) for p in free):
-            return True
-        return not any(fnmatch.fnmatchcase(n, p) for p in fix)
-
-    # 1. grid for continuous parameters without given values
-    todo = {p: [j for j in (joints if specs[p].per_joint else [None])
-                if pname(p, j) not in given and allowed(pname(p, j))] for p in cand.continuous if p in specs}
-    todo = {p: js for p, js in todo.items() if js}
-    if todo:
-        points = []
-        for pt in cand.grid(ctx):
-            vals = {}
-            for p, js in todo.items():
-                if p not in pt:
-                    continue
-                lo, hi = specs[p].lower, specs[p].upper
-                for j in js:
-                    v = float(pt[p][0 if j is None else j])
-                    vals[pname(p, j)] = min(max(v, lo), hi)
-            points.append(vals)
-        points = [pt for pt in points if pt]
-        if points and coupled:
-            # an effect that only acts in combination (flow sharing) is invisible to the scan from most
-            # starts: refine its own parameters from every start and keep the best
-            own = sorted({k for pt in points for k in pt})
-            best_r: Refined | None = None
-            for pt in points:
-                trial = work.copy()
-                trial.set_params(pt)
-                r = refine(trial, own, data, max_nfev=30, coupled=True)
-                if best_r is None or r.rss[joints].sum() < best_r.rss[joints].sum():
-                    best_r = r
-            work = best_r.model
-        elif points:
-            rss = scan(work, points, data)
-            if any(j is None for js in todo.values() for j in js):
-                best = int(np.argmin(rss[:, joints].sum(axis=1)))
-                work.set_params(points[best])
-            else:
-                for j in joints:
-                    best = int(np.argmin(rss[:, j]))
-                    work.set_params({k: v for k, v in points[best].items() if joint_of(k) == j})
-
-    names = free_names(work, e.joints, fix, free)
-    if coupled:
-        names = free_names(work, JOINT_NAMES, fix, free)
-    # 2. discrete parameters (whole grid, two best refined)
-    for p in cand.discrete:
-        keys = [pname(p, j) for j in joints if pname(p, j) not in given and allowed(pname(p, j))]
-        if not keys:
-            continue
-        grid = work.param_grid(keys[0])
-        rss = scan(work, [{k: float(v) for k in keys} for v in grid], data)
-        tried: list[Refined] = []
-        order = np.argsort(rss, axis=0)
-        for rank in range(min(2, len(grid))):
-            trial = work.copy()
-            trial.set_params({k: float(grid[order[rank, joint_of(k)]]) for k in keys})
-            tried.append(refine(trial, names, data, max_nfev, coupled or None))
-        best = tried[0]
-        for other in tried[1:]:
-            better = [j for j in joints if other.rss[j] < best.rss[j]]
-            if better and not coupled:
-                copy_joints(best.model, other.model, better)
-                best.rss[better] = other.rss[better]
-            elif coupled and other.rss[joints].sum() < best.rss[joints].sum():
-                best = other
-        work = best.model
-    return refine(work, names, data, max_nfev, coupled or None)
+    keys = _EffectKeys(e.name, [JOINT_NAMES.index(j) for j in e.joints], set(given), fix, free)
+    work = _grid_start(model.copy(), cand, keys, data, ctx)
+    names = free_names(work, JOINT_NAMES if cand.coupled else e.joints, fix, free)
+    work = _sweep_discrete(work, cand, keys, names, data, max_nfev)
+    return refine(work, names, data, max_nfev, cand.coupled or None)
 
 
 # ---------------------------------------------------------------------------------------------------------
