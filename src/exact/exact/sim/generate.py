@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from exact.hydraulics import DEFAULT_PLANT
 from exact.operators.tasks import PAPER_TABLE1, TASKS
 
 
@@ -67,7 +68,7 @@ def _episode(args: tuple) -> EpisodeSummary:
                           time.perf_counter() - t0)
 
 
-def generate(task: str, episodes: int | None = None, out: str | Path | None = None, plant: str = 'realistic',
+def generate(task: str, episodes: int | None = None, out: str | Path | None = None, plant: str = DEFAULT_PLANT,
              seed: int = 0, resolution: tuple[int, int] = (480, 640), workers: int = 1, render: bool = True,
              lidar_every: int = 10, progress: bool = True, overwrite: bool = False,
              lidar_beams: tuple[int, int] | None = None) -> list[EpisodeSummary]:
@@ -135,7 +136,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--task', required=True, choices=TASKS)
     p.add_argument('--episodes', type=int, default=None, help="episodes (default: the paper's Table I count)")
     p.add_argument('--out', required=True, help='output directory (one bag per episode)')
-    p.add_argument('--plant', default='realistic', help="valve model: plant name or YAML (default realistic)")
+    p.add_argument('--plant', default=DEFAULT_PLANT, help=f'valve model: plant name or YAML (default {DEFAULT_PLANT})')
     p.add_argument('--seed', type=int, default=0)
     p.add_argument('--resolution', type=parse_resolution, default=(480, 640), help='camera/elevation HxW')
     p.add_argument('--workers', type=int, default=min(2, os.cpu_count() or 1), help='processes (default 2)')
