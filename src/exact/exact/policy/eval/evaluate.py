@@ -151,6 +151,7 @@ class HeldOut:
     train_bags: list[Path]
     seen: bool  # the episode was a training episode of the checkpoint (or a member)
     arrays: EpisodeArrays
+    action_mode: str  # of the policy: what ``arrays.actions`` hold
     light: bagio.Episode  # joints, valve commands and the first stream, as recorded
     machine: Any
     valve_model: Any  # None for joint actions
@@ -322,13 +323,13 @@ def load_held_out(data: str | Path | Sequence[str | Path], policy: Policy, episo
     if abs(step - dt) > 0.2 * dt:
         raise EvalError(f'{held}: joint states every {step:.3f} s; the protocol integrates at {dt} s steps')
     recorded_size = tuple(int(v) for v in light.images[cfg.image_streams[0]][0].shape[:2])
-    return HeldOut(bags, held, train_bags, seen, arrays, light, machine, model, model_name, dt, recorded_size)
+    return HeldOut(bags, held, train_bags, seen, arrays, cfg.action_mode, light, machine, model, model_name, dt,
+                   recorded_size)
 
 
 def run_offline(rows: Sequence[Row], held: HeldOut, device: str = 'cpu',
                 progress: bool = False) -> tuple[dict[str, OfflineResult], dict[str, dict[str, Any]]]:
     """The offline protocol of every row on the held-out episode -> (results, metrics) by row name."""
-    cfg = rows[0].checkpoint.config
     arrays = held.arrays
     results: dict[str, OfflineResult] = {}
     metrics: dict[str, dict[str, Any]] = {}
@@ -336,7 +337,7 @@ def run_offline(rows: Sequence[Row], held: HeldOut, device: str = 'cpu',
         runner = row.runner(device)
         runner.predict_chunk(arrays.joints[0], held.first_images)  # warm-up: the first call's set-up is not timed
         res = offline_protocol(runner, arrays.joints, arrays.actions, arrays.images, arrays.streams,
-                               cfg.action_mode, held.valve_model, held.machine, held.dt)
+                               held.action_mode, held.valve_model, held.machine, held.dt)
         results[row.name] = res
         metrics[row.name] = offline_metrics(res, row.checkpoint.normalizer, held.machine)
         if progress:
