@@ -34,9 +34,7 @@ LAYERS: dict[str, int] = {
 #: Longest function allowed in the core [lines] (issue 17: "functions stay short enough to read at once").
 MAX_FUNCTION_LINES = 120
 #: Functions allowed to stay longer, each with its reason (keep this list short).
-LONG_FUNCTIONS: dict[str, str] = {
-    'workbench/data.py:load_bag': 'being cut into stages (issue 17)',
-}
+LONG_FUNCTIONS: dict[str, str] = {}
 
 
 def _unit(path: Path) -> str:
@@ -101,3 +99,5 @@ def test_functions_stay_short():
     unexpected = {k: v for k, v in long.items() if k not in LONG_FUNCTIONS}
     assert not unexpected, f'functions over {MAX_FUNCTION_LINES} lines (cut them, or allow-list with a reason): ' \
                            f'{unexpected}'
+    stale = sorted(set(LONG_FUNCTIONS) - set(long))
+    assert not stale, f'allow-listed functions that are short now (remove them from LONG_FUNCTIONS): {stale}'

@@ -34,13 +34,12 @@ from typing import Any, ClassVar
 import numpy as np
 
 from exact.config import ConfigError, from_dict, to_dict
-from exact.constants import JOINT_NAMES, NEUTRAL
+from exact.constants import JOINT_NAMES, N_JOINTS, NEUTRAL
 
 #: Full valve deflection from neutral [counts]; the command stage works on d = V - NEUTRAL in [-FULL, FULL].
 FULL: float = float(NEUTRAL)
 #: Stages of the signal chain, in the order a model applies them ('base' is the Eq. 1 line).
 STAGES: tuple[str, ...] = ('command', 'base', 'velocity', 'measurement')
-N_JOINTS: int = len(JOINT_NAMES)
 
 
 @dataclass(frozen=True)
