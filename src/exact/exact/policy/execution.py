@@ -47,7 +47,8 @@ chunk 30): averaging ~30 chunks predicted from different observations cancels wh
 hold (their fast components are not in phase from one query to the next), while a short horizon keeps each
 chunk's own fast detail and still blends the chunk boundaries, which open-loop chunks ('off') turn into jumps.
 
-Evidence so far (no trained policy that predicts fast content exists yet): chunks that hold recorded valve
+Evidence on synthetic chunks (docs/policy-results.md has the trained policies: there the horizon change did not
+lower the error, L2 training and newest-weighted ensembling did): chunks that hold recorded valve
 commands (4 reach and dig_dump episodes, 4 seeds each) with +-1..3 steps of timing jitter and smooth per-chunk
 errors (offset + drift of 0-800 counts). ACT's ensembling gives a > 1 Hz spectral error of 0.44-0.90; H = 10
 lowers it to 0.31-0.56 (lower in 94-100 % of the cases), H = 5 to 0.33-0.76 (100 %), 'off' reaches 0.27-1.30
