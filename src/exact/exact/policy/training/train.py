@@ -251,7 +251,17 @@ def train(config: PolicyConfig | str | Path | None, task: str, data: str | Path 
         return TrainResult(out_dir, files.checkpoint, files.best if files.best.exists() else None, metrics)
     finally:
         if dist_info.created:
-            dist.destroy_process_group()
+            _end_process_group()
+
+
+def _end_process_group() -> None:
+    """Leave the data-parallel group together: a barrier first, so no rank tears gloo down while another still
+    talks to it (seen as 'terminate called without an active exception' at a rank's exit under load)."""
+    try:
+        dist.barrier()
+    except Exception as exc:  # noqa: BLE001 - a rank that failed already: leave anyway
+        print(f'exact train: barrier before leaving the process group failed: {exc}', file=sys.stderr)
+    dist.destroy_process_group()
 
 
 # ----------------------------------------------------------------------------------------------------------
