@@ -81,12 +81,12 @@ def test_normalised_l1_is_in_the_training_unit_past_the_dead_zone():
     norm = Normalizer(np.zeros(4), np.ones(4), np.zeros(4), np.full(4, 0.5), dz)
     demo = np.full((50, 4), float(NEUTRAL))
     inside = demo + 0.15 * NEUTRAL  # 15 % lever: inside the 20 % dead zone, the machine does not move
-    assert em.normalised_l1(inside, demo, norm) == pytest.approx(0.0, abs=1e-12)
+    assert em.normalized_l1(inside, demo, norm) == pytest.approx(0.0, abs=1e-12)
     assert em.action_errors(inside, demo)['l1'][0] == pytest.approx(0.15 * NEUTRAL)  # counts say otherwise
     past = demo + 0.6 * NEUTRAL  # effective lever (0.6 - 0.2) / 0.8 = 0.5, i.e. 1 std of 0.5
-    assert em.normalised_l1(past, demo, norm) == pytest.approx(1.0, rel=1e-3)
+    assert em.normalized_l1(past, demo, norm) == pytest.approx(1.0, rel=1e-3)
     plain = Normalizer(np.zeros(4), np.ones(4), np.zeros(4), np.full(4, 100.0))
-    assert em.normalised_l1(demo + 50.0, demo, plain) == pytest.approx(0.5)
+    assert em.normalized_l1(demo + 50.0, demo, plain) == pytest.approx(0.5)
 
 
 def test_action_errors_and_signal_metrics():

@@ -65,7 +65,7 @@ from exact.policy.eval.metrics import (
     WELCH_SEGMENT,
     mean_psd,
     nanmean,
-    normalised_l1,
+    normalized_l1,
     percentiles_ms,
     psd,
     psd_metrics,
@@ -439,7 +439,7 @@ def write_outputs(out: Path, metrics: dict[str, Any], offline: dict[str, Offline
 def offline_metrics(res: OfflineResult, normalizer: Any, machine: Any) -> dict[str, Any]:
     """The offline metrics of one row: action errors, joint and bucket-tip errors, > 1 Hz errors, step times."""
     sig = signal_metrics(res.actions, res.demo_actions)
-    l1_normalised = normalised_l1(res.actions, res.demo_actions, normalizer)
+    l1_normalized = normalized_l1(res.actions, res.demo_actions, normalizer)
     joint_rmse = np.sqrt(np.mean((res.joints - res.demo_joints) ** 2, axis=0))
     ref_rmse = np.sqrt(np.mean((res.reference_joints - res.demo_joints) ** 2, axis=0))
     tip = kinematics.bucket_tip(machine, res.joints)
@@ -449,7 +449,7 @@ def offline_metrics(res: OfflineResult, normalizer: Any, machine: Any) -> dict[s
     return {
         'steps': int(len(res.t)), 'queries': int(res.queried.sum()),
         'action_l1': _per_joint(sig['l1']), 'action_rmse': _per_joint(sig['rmse']),
-        'action_l1_normalised': l1_normalised,
+        'action_l1_normalised': l1_normalized,
         'joint_rmse_rad': _per_joint(joint_rmse), 'joint_rmse_mean_rad': float(joint_rmse.mean()),
         'reference_joint_rmse_rad': _per_joint(ref_rmse), 'reference_joint_rmse_mean_rad': float(ref_rmse.mean()),
         'tip_error_mean_m': float(tip_err.mean()), 'tip_error_final_m': float(tip_err[-1]),

@@ -151,7 +151,7 @@ def action_errors(pred: np.ndarray, demo: np.ndarray, scale: np.ndarray | None =
     return out
 
 
-def normalised_l1(pred: np.ndarray, demo: np.ndarray, normalizer) -> float:
+def normalized_l1(pred: np.ndarray, demo: np.ndarray, normalizer) -> float:
     """Mean |pred - demo| in the unit of the training L1: both (T, A) sequences normalised as the trainer does
     (``Normalizer.normalize_action``: the effective lever past the dead zone where the checkpoint learned that,
     then standardised). Two commands inside a valve's dead zone differ by 0 here, as they do for the machine."""
