@@ -65,10 +65,14 @@ def main(argv: list[str] | None = None) -> int:
     from exact.machine import kinematics
     from exact.operators.criteria import REACH_TOLERANCE
     from exact.operators.tasks import ScriptedOperator
-    from exact.policy.checkpoint import load_checkpoint, run_checkpoints
+    from exact.policy.checkpoint import CheckpointError, load_checkpoint, run_checkpoints
     from exact.sim.excavator import SimConfig, VirtualExcavator
 
-    cfg = load_checkpoint(run_checkpoints(ckpt)[0]).config  # a --members run: its members share the inputs
+    try:
+        cfg = load_checkpoint(run_checkpoints(ckpt)[0]).config  # a --members run: its members share the inputs
+    except (CheckpointError, OSError) as exc:
+        print(f'demo: --checkpoint: {exc}', file=sys.stderr)
+        return 2
     h, w = cfg.image_height, cfg.image_width
     sim = VirtualExcavator(SimConfig(resolution=(h, w)))
     q0 = ScriptedOperator('reach', sim).start_pose(np.random.default_rng(args.seed))
