@@ -84,9 +84,9 @@ def _valves(values=N4) -> dict:
     return dict(zip(('swing', 'boom', 'stick', 'bucket'), values))
 
 
-@pytest.fixture(scope='module')
+@pytest.fixture()
 def codec() -> ValveCodec:
-    return ValveCodec()
+    return ValveCodec()  # one per test: decoding is stateful (last counter per id), and mutmut credits each test
 
 
 # ---------------------------------------------------------------------------------------------------- codec
@@ -173,8 +173,7 @@ def _reject(codec: ValveCodec, msg: can.Message) -> tuple[str, str]:
     return info.value.reason, info.value.detail
 
 
-def test_refused_frames_say_why():
-    codec = ValveCodec()  # built here: mutmut credits _layout only to tests that build a codec
+def test_refused_frames_say_why(codec):
     assert _reject(codec, can.Message(is_error_frame=True, arbitration_id=VALVE_ID)) == ('error_frame', 'error frame')
     assert _reject(codec, can.Message(is_remote_frame=True, arbitration_id=VALVE_ID, dlc=8)) == (
         'remote_frame', 'remote frame id 0xCFF1080')
@@ -487,6 +486,8 @@ def test_counters_count_every_event():
     sm.submit((N,) * 3, 0.06, 0.06)
     _counts(sm, ticks=5, ticks_clamped=3, ticks_slewed=5, commands_clamped=2, commands_rejected=2,
             commands_accepted=2)
+    sm.submit((0, N, N, N), 0.061, 0.061)  # clamped at submit again
+    _counts(sm, commands_clamped=3)
     assert sm.counters.rejected_by_reason['bad_shape'] == 2
     sm.fault('a', 0.07)
     sm.clear_fault(0.08)
@@ -543,9 +544,10 @@ def test_events_with_a_time_advance_the_clock(event):
         sm.reset_estop(10.0)
     elif event in ('fault', 'foreign_source'):
         r = getattr(sm, event)('x', 10.0)
-        sm.clear_fault(10.0)
         if event == 'foreign_source':
             assert _ev(r) == (False, 'foreign_source') and sm.counters.rejected_by_reason['foreign_source'] == 1
+        assert not sm.clear_fault(9.0)  # the fault carried its time: 9.0 is earlier
+        sm.clear_fault(10.0)
     else:
         getattr(sm, event)(10.0)
         sm.reset_estop(10.0)
@@ -616,6 +618,13 @@ def test_machine_does_not_arm_on_the_enable_unless_told():
     sm.observe_operator(HELD, 0.01)
     assert sm.state == STATE_DISARMED
     assert _press(sm, 0.02) == 'armed'
+
+
+def test_an_enable_held_at_start_is_a_refused_arming():
+    sm = _consent()
+    assert sm.observe_operator(HELD, 0.0) == ''  # a press the bridge did not see begin: refused, counted
+    assert sm.state == STATE_DISARMED and sm.counters.arms_refused == 1
+    assert _press(sm, 0.01) == 'armed' and sm.counters.arms_refused == 1
 
 
 def test_takeover_and_consent_loss_details_and_counts():
@@ -837,6 +846,44 @@ def test_on_frame_counts_logs_and_explains():
     assert (st.rc_frames_decoded, st.foreign_valve_frames) == (3, 2)
     assert st.frames_rejected == {'stale_frame': 1, 'too_early': 2, 'checksum': 1}
     assert len(log.frames) == 9 and all(isinstance(m, can.Message) for m in log.frames)
+
+
+def test_too_early_text_in_milliseconds_and_standard_frames_with_an_rc_number(tmp_path):
+    b = ValveBridge(SafetyConfig(rc_timeout_s=1.0))
+    b.rc_min_interval_s = 0.5
+    tx = ValveCodec()
+    assert b.on_frame(tx.encode_rc(N4, 0, timestamp=9.5), now=0.0, wall_now=10.0) is not None
+    assert b.on_frame(tx.encode_rc(N4, 1, timestamp=9.75), now=0.0, wall_now=10.0) is None
+    assert b.codec.last_error == 'too_early: rc frame 250.0 ms after the previous one'
+    # a DBC whose RcCommand has a small (but extended) id: an 11-bit frame with that number is not an RC frame
+    path = _dbc(tmp_path, 'low.dbc', ('BO_ 2365526401 RcCommand', f'BO_ {0x100 | 1 << 31} RcCommand'))
+    path.write_text(path.read_text().replace(' 2365526401 ', f' {0x100 | 1 << 31} '))
+    b = ValveBridge(SafetyConfig(), codec=ValveCodec(path))
+    msg = can.Message(arbitration_id=0x100, is_extended_id=False, data=bytes(8), timestamp=0.0)
+    assert b.on_frame(msg, now=0.0, wall_now=10.0) is None and b.codec.last_reason == 'standard_id'
+
+
+def _pubs(*ids):
+    return lambda: list(ids)
+
+
+def test_submit_published_names_the_source_and_faults_on_a_problem():
+    b = ValveBridge(FAST)
+    assert b.submit_published(N4, 0.0, 0.0, None, _pubs('g1'), 1).reason == 'not_armed'
+    assert b.safety.counters.commands_received == 1 and b.safety.source is None
+    b.arm(0.0)
+    assert b.submit_published(N4, 100.0, 0.0, 100.0, _pubs('g1'), 2)  # stamp on its own clock
+    assert b.safety.source == 'g1'
+    r = b.submit_published(N4, 100.01, 10.0, 100.01, _pubs('g1', 'g2'), 3)
+    assert _ev(r) == (False, 'foreign_source') and b.safety.counters.commands_received == 3
+    assert b.safety.detail == 'fault: second command source: 2 publishers on the command topic: g1, g2'
+    assert not b.clear_fault(9.0)  # the fault carried its time
+    b.clear_fault(10.0)
+    b.arm(10.0)
+    assert b.submit_published(N4, 10.0, 10.0, None, _pubs('g1'), 4)
+    assert not b.submit_published(N4, 10.01, 10.01, None, _pubs('g1'), 4)  # the sequence did not increase
+    assert b.safety.detail == 'fault: second command source: g1: publication sequence 4 after 4 (a second writer)'
+    assert b.safety.counters.commands_received == 5
 
 
 def test_offline_rc_frames_do_not_touch_the_operator_input():
