@@ -131,6 +131,7 @@ def test_stopped_clock_gives_neutral_within_the_watchdog(make_rig):
     r.spin_until(lambda: r.node.get_clock().now().nanoseconds * 1e-9 > 1000.0, 'sim time on the bridge')
     delays = []
     published = []  # (wall time, stamp) of every command of a trial
+    from_receipt = []
     for _ in range(trials):
         sim['run'] = True
         r.target = None
@@ -150,11 +151,16 @@ def test_stopped_clock_gives_neutral_within_the_watchdog(make_rig):
         t_ref = min(w for w, st in published if st == frozen)
         first = next(f for f in r.frames if f.timestamp > t_ref and f.values == N4)
         delays.append(first.timestamp - t_ref)
+        # the bridge's receipt of that command, on the wall clock of the frame stamps
+        mono, wall = time.monotonic(), time.time()
+        received = wall - r.node.bridge.safety.last_command_age(mono)
+        from_receipt.append(first.timestamp - received)
         assert first.timestamp > t_stop
         tm.cancel()
         r.test.destroy_timer(tm)
     print(f'/clock stopped -> neutral after the last accepted command\'s publish: max {1e3 * max(delays):.1f} ms, '
-          f'median {1e3 * np.median(delays):.1f} ms over {trials} trials')
+          f'median {1e3 * np.median(delays):.1f} ms over {trials} trials; after its receipt by the bridge: max '
+          f'{1e3 * max(from_receipt):.1f} ms, median {1e3 * np.median(from_receipt):.1f} ms')
     assert max(delays) <= 0.2 + 0.01 + 0.03  # watchdog + one tick + DDS/executor latency on a busy machine
 
 
