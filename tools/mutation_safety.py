@@ -68,6 +68,7 @@ WHY = {
     'step_zero': 'for dt == 0 both give a step of 0: floor(rate * 0 + 1e-6) = 0',
     'falsy_flag': 'None for False in a flag that is only tested for truth (never compared with is, returned or '
                   'counted)',
+    'numpy_bool': "None for False in numpy's flags.writeable: the setter takes the truth value, the array is read-only",
     'set_before_use': 'the value is overwritten before it is ever read: arm() sets _armed_at, _stale and '
                       '_target_time, submit() sets _target_flagged, every branch of arm() sets why; _stale and '
                       '_target_time are read only while armed and not stale',
@@ -227,7 +228,7 @@ EQUIVALENT: dict[tuple[str, str, str], str] = {
      'flagged = None'): 'falsy_flag',
     ('SafetyStateMachine.tick',
      'arr.flags.writeable = False',
-     'arr.flags.writeable = None'): 'falsy_flag',
+     'arr.flags.writeable = None'): 'numpy_bool',
     ('SafetyStateMachine.__init__',
      'self._armed_at = 0.0',
      'self._armed_at = None'): 'set_before_use',
