@@ -182,7 +182,6 @@ class _Layout:
     frame_id: int
     length: int
     message: Any  # cantools Message
-    counter_shift: int
     checksum_shift: int
     id_bytes: bytes
     ranges: tuple[tuple[str, int, int], ...]  # (signal, raw min, raw max)
@@ -214,7 +213,6 @@ def _layout(db: Any, name: str, path: Path) -> _Layout:
         frame_id=message.frame_id,
         length=message.length,
         message=message,
-        counter_shift=shifts[COUNTER_SIGNAL],
         checksum_shift=shifts[CHECKSUM_SIGNAL],
         id_bytes=message.frame_id.to_bytes(4, 'little'),
         ranges=tuple(ranges),
@@ -352,7 +350,10 @@ class ValveCodec:
                 raise EncodeError(f'{lay.name}.{name}: expected true or false, got {v!r}')
         data = {'autonomy_enable': int(enable), 'estop': int(estop), 'reserved': 0, COUNTER_SIGNAL: cnt,
                 CHECKSUM_SIGNAL: 0}
-        payload = lay.message.encode(data, scaling=False, strict=True)
+        try:
+            payload = lay.message.encode(data, scaling=False, strict=True)
+        except cantools.database.EncodeError as exc:  # a DBC narrower than what is asked
+            raise EncodeError(f'{lay.name}: {exc}') from exc
         return can.Message(timestamp=timestamp, arbitration_id=lay.frame_id, is_extended_id=True, dlc=lay.length,
                            data=self._seal(lay, payload))
 

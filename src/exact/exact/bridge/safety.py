@@ -209,10 +209,6 @@ class LimitFlags(NamedTuple):
     def any_slewed(self) -> bool:
         return any(self.slewed)
 
-    @property
-    def any_invalid(self) -> bool:
-        return any(self.invalid)
-
 
 def _limit_values(
     target: tuple[int, ...], previous: tuple[int, ...], lo: tuple[int, ...], hi: tuple[int, ...], steps: tuple[int, ...]
@@ -388,7 +384,6 @@ class SafetyStateMachine:
         self._last_now = -math.inf
         self._clock_fault = False
         self._last_out: tuple[int, ...] = NEUTRAL4  # output of the previous tick (for ``changed``)
-        self._stamp_last_now = -math.inf  # latest ``stamp_now`` seen (the stamp clock may stop, never matters)
         self._operator: OperatorInput | None = None  # latest fresh RC input (observe_operator)
         self._takeover = False  # the operator took over: OPERATOR until re-armed
         #: The enable must be seen released before the next arming (each arming needs its own press; also at
@@ -641,7 +636,6 @@ class SafetyStateMachine:
             return EventResult(False, f'fault: {self._fault}')
         if self._armed:
             return EventResult(True, 'already armed')
-        why = ''
         if self._estop:
             why = 'estop latched: reset_estop first (leads to DISARMED)'
         elif self._fault is not None:
