@@ -160,6 +160,11 @@ class CanBridge(LifecycleNode):
                              ('reset_estop', self.bridge.reset_estop), ('clear_fault', self.bridge.clear_fault)):
             keep((self.destroy_service, self.create_service(Trigger, f'~/{name}', self._trigger(name, action))))
         keep((self.destroy_timer, self.create_timer(1.0 / p['control_rate_hz'], self._on_control, clock=self._steady)))
+        # the watchdog's own deadline: one tick just after the last accepted command expires, so neutral does not
+        # wait for the next 10 ms tick (re-armed by every accepted command; cancelled when it has fired)
+        self._deadline = self.create_timer(config.watchdog_timeout_s + 5e-4, self._on_deadline, clock=self._steady)
+        self._deadline.cancel()
+        keep((self.destroy_timer, self._deadline))
         keep((self.destroy_timer, self.create_timer(1.0 / p['status_rate_hz'], self._on_status, clock=self._steady)))
         self.get_logger().info(f"bus {p['can_interface']}:{p['can_channel']} open, DBC {codec.dbc_path}, limits "
                                f"{self.limits.source}, log {p['log_file'] or 'off'}; neutral frame sent")
@@ -269,10 +274,16 @@ class CanBridge(LifecycleNode):
                 return [bytes(i.endpoint_gid).hex() for i in infos]
             res = self.bridge.submit_published(valve_values(msg), from_time(msg.header.stamp), time.monotonic(),
                                                self._ros_now(), publishers, info.get('publication_sequence_number'))
-            if not res:
+            if res:
+                self._deadline.reset()
+            else:
                 self.get_logger().warning(f'command refused: {res.reason}', throttle_duration_sec=1.0)
         except Exception as exc:  # noqa: BLE001 - a bad message never kills the node
             self.get_logger().error(f'command refused: {type(exc).__name__}: {exc}', throttle_duration_sec=1.0)
+
+    def _on_deadline(self) -> None:
+        self._deadline.cancel()
+        self._on_control()
 
     def _on_control(self) -> None:
         try:
