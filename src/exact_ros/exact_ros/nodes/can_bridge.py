@@ -25,6 +25,7 @@ Status: ``~/status`` (BridgeStatus) and ``/diagnostics``.
 from __future__ import annotations
 
 import collections
+import gc
 import threading
 import time
 
@@ -143,6 +144,10 @@ class CanBridge(LifecycleNode):
             self.close_bus('configure failed')
             return FAILURE
         self.bridge.send_neutral(self.bus, time.monotonic())
+        # a full garbage collection of everything loaded so far is a pause of tens of ms in a large process (seen:
+        # 57 ms, a 274 ms time to neutral): move what exists now out of the collector's reach
+        gc.collect()
+        gc.freeze()
         codec = self.bridge.codec
         self._rx_ids = frozenset(lay.frame_id for lay in (codec.rc, codec.rc_status, codec.valve, codec.heartbeat))
         self._stop.clear()
