@@ -3,7 +3,8 @@
 #   1. a project-local virtual environment (.venv) with the pinned packages of requirements.txt
 #      (constrained by requirements.lock),
 #   2. the fixes the ROS 2 Jazzy PyPI wheels need before colcon can build an interface package,
-#   3. a colcon build (--symlink-install) of exact_msgs, exact and exact_ros into install/.
+#   3. a colcon build (--symlink-install) of exact_msgs, tf2_msgs (third_party/: no wheel), exact and exact_ros
+#      into install/.
 # Idempotent: each step is skipped when the inputs it depends on have not changed (stamps in .venv/ and
 # build/), so a second run takes a few seconds.
 set -euo pipefail
@@ -62,6 +63,7 @@ fi
 # Inputs that need a rebuild with --symlink-install: messages, package manifests, setup files, the
 # launch files, the top-level Python packages (their folders are symlinked: new modules need no rebuild).
 build_stamp=$( { cat colcon.meta exact_msgs/CMakeLists.txt exact_msgs/package.xml exact_msgs/msg/*.msg \
+                     third_party/*/CMakeLists.txt third_party/*/package.xml third_party/*/msg/*.msg \
                      src/*/package.xml src/*/setup.py src/*/setup.cfg;
                  find src -path '*/launch/*' -type f; ls -d src/*/*/__init__.py; } | sha256sum | cut -d' ' -f1)
 if [ "$(cat build/.exact-build-stamp 2>/dev/null)" != "$build_stamp" ] || [ ! -f install/setup.bash ]; then
@@ -71,7 +73,7 @@ if [ "$(cat build/.exact-build-stamp 2>/dev/null)" != "$build_stamp" ] || [ ! -f
     source "$venv/bin/activate"
     export AMENT_PREFIX_PATH="$venv"
     export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
-    colcon --log-base log build --symlink-install --base-paths exact_msgs src \
+    colcon --log-base log build --symlink-install --base-paths exact_msgs third_party src \
       --event-handlers console_cohesion- console_stderr+ summary+
   )
   mkdir -p build
