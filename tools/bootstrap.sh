@@ -61,11 +61,13 @@ fi
 
 # ---- 3. colcon build ------------------------------------------------------------------------
 # Inputs that need a rebuild with --symlink-install: messages, package manifests, setup files, the
-# launch files, the top-level Python packages (their folders are symlinked: new modules need no rebuild).
+# launch files, the names of the params/ files (installed one by one), the top-level Python packages (their
+# folders are symlinked: new modules need no rebuild).
 build_stamp=$( { cat colcon.meta exact_msgs/CMakeLists.txt exact_msgs/package.xml exact_msgs/msg/*.msg \
                      third_party/*/CMakeLists.txt third_party/*/package.xml third_party/*/msg/*.msg \
                      src/*/package.xml src/*/setup.py src/*/setup.cfg;
-                 find src -path '*/launch/*' -type f; ls -d src/*/*/__init__.py; } | sha256sum | cut -d' ' -f1)
+                 find src -path '*/launch/*' -type f; find params -type f | sort; ls -d src/*/*/__init__.py; } \
+               | sha256sum | cut -d' ' -f1)
 if [ "$(cat build/.exact-build-stamp 2>/dev/null)" != "$build_stamp" ] || [ ! -f install/setup.bash ]; then
   log "colcon build"
   (

@@ -17,6 +17,7 @@
   <exec_depend>python3-cantools</exec_depend>
   <exec_depend>python3-rosbags</exec_depend>
   <exec_depend>python3-torch</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>  <!-- exact.resources finds the installed params/ -->
   <exec_depend>exact_msgs</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

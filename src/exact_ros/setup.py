@@ -1,8 +1,21 @@
+import os
 from glob import glob
 
 from setuptools import find_packages, setup
 
 package_name = 'exact_ros'
+
+
+def params_files() -> list[tuple[str, list[str]]]:
+    """The checkout's params/ (node YAML, graphs, machine, plants, policy configs, the DBC) -> share/exact_ros/params,
+    where exact.resources finds them through the ament index (no source tree needed)."""
+    out = []
+    for folder, _, files in sorted(os.walk(os.path.join('..', '..', 'params'))):
+        if files:
+            rel = os.path.relpath(folder, os.path.join('..', '..'))
+            out.append((os.path.join('share', package_name, rel), sorted(os.path.join(folder, f) for f in files)))
+    return out
+
 
 setup(
     name=package_name,
@@ -12,6 +25,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/launch', glob('launch/*.py')),
+        *params_files(),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

@@ -12,13 +12,13 @@ import pytest
 
 from exact.bridge.codec import (
     COUNTER_MODULO,
-    DEFAULT_DBC_PATH,
     EncodeError,
     FrameError,
     Heartbeat,
     ValveCodec,
     ValveFrame,
     crc4_interlaken,
+    default_dbc_path,
 )
 from exact.constants import JOINT_NAMES, NEUTRAL
 
@@ -52,7 +52,7 @@ def test_crc4_interlaken_check_value():
 
 
 def test_dbc_layout_is_j1939_proprietary(codec):
-    assert DEFAULT_DBC_PATH.is_file()
+    assert default_dbc_path().is_file()
     for lay, sa in ((codec.valve, PC_SA), (codec.rc, RC_SA), (codec.heartbeat, PC_SA)):
         assert lay.message.is_extended_frame and lay.length == 8
         prio, pgn, addr = _j1939(lay.frame_id)

@@ -39,6 +39,7 @@ from exact.bridge.safety import (
     SafetyStateMachine,
     limit_command,
 )
+from exact.resources import params_dir
 
 N = 8190
 N4 = (N, N, N, N)
@@ -218,13 +219,11 @@ def test_counter_gaps_are_counted_each_time():
     assert c.counter_skips['valve'] == 2 and c.decoded['valve'] == 4
 
 
-def test_default_dbc_path_falls_back_to_exact_root(tmp_path, monkeypatch):
+def test_default_dbc_path_is_the_params_folders_and_exact_root_comes_first(tmp_path, monkeypatch):
     shipped = default_dbc_path()
-    monkeypatch.setattr(codec_module, 'DEFAULT_DBC_PATH', tmp_path / 'absent.dbc')
-    monkeypatch.delenv('EXACT_ROOT', raising=False)
-    assert default_dbc_path() == tmp_path / 'absent.dbc'
-    monkeypatch.setenv('EXACT_ROOT', str(tmp_path))
-    assert default_dbc_path() == tmp_path / 'absent.dbc'  # no DBC under that root either
+    assert shipped == params_dir() / 'can' / 'exact_excavator.dbc' and shipped.is_file()
+    monkeypatch.setenv('EXACT_ROOT', str(tmp_path))  # no params/ there: the next place is used
+    assert default_dbc_path() == shipped
     (tmp_path / 'params' / 'can').mkdir(parents=True)
     (tmp_path / 'params' / 'can' / 'exact_excavator.dbc').write_text(shipped.read_text())
     assert default_dbc_path() == tmp_path / 'params' / 'can' / 'exact_excavator.dbc'

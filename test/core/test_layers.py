@@ -22,7 +22,7 @@ from pathlib import Path
 
 CORE = Path(__file__).resolve().parents[2] / 'src' / 'exact' / 'exact'
 LAYERS: dict[str, int] = {
-    'constants': 0, 'config': 0, '__init__': 0, 'jsonutil': 0,
+    'constants': 0, 'config': 0, '__init__': 0, 'jsonutil': 0, 'resources': 0,
     'machine': 1, 'data': 1, 'bridge': 1, 'hydraulics': 1,
     'world': 2, 'control': 2,
     'operators': 3,

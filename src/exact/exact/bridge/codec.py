@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import math
 import numbers
-import os
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,21 +31,16 @@ import cantools
 import numpy as np
 
 from exact.constants import JOINT_NAMES, VALVE_MAX, VALVE_MIN
+from exact.resources import params_path
 
-#: DBC of the excavator relative to the repository root.
-DBC_RELATIVE_PATH = Path('params') / 'can' / 'exact_excavator.dbc'
-#: Default DBC: ``params/can/exact_excavator.dbc`` of the checkout this module lives in.
-DEFAULT_DBC_PATH: Path = Path(__file__).resolve().parents[4] / DBC_RELATIVE_PATH
+#: DBC of the excavator inside the params/ folder.
+DBC_FILE = 'can/exact_excavator.dbc'
 
 
 def default_dbc_path() -> Path:
-    """The repository's DBC: next to this source tree, else under ``$EXACT_ROOT`` (set by tools/env.sh)."""
-    if DEFAULT_DBC_PATH.is_file():
-        return DEFAULT_DBC_PATH
-    root = os.environ.get('EXACT_ROOT')
-    if root and (Path(root) / DBC_RELATIVE_PATH).is_file():
-        return Path(root) / DBC_RELATIVE_PATH
-    return DEFAULT_DBC_PATH
+    """The shipped DBC in the params/ folder :func:`exact.resources.params_dir` finds ($EXACT_ROOT, this
+    checkout, or the installed ``share/exact_ros/params``)."""
+    return params_path(DBC_FILE)
 
 #: DBC message names the codec needs.
 VALVE_MESSAGE = 'ValveCommand'

@@ -23,9 +23,10 @@ from typing import Any
 from exact.bridge.safety import SafetyConfig
 from exact.config import ConfigError, read_yaml
 from exact.constants import JOINT_NAMES, NEUTRAL, VALVE_MAX, VALVE_MIN
+from exact.resources import params_path
 
-#: Commissioning file relative to the repository root.
-LIMITS_RELATIVE_PATH = Path('params') / 'can' / 'safety_limits.yaml'
+#: Commissioning file inside the params/ folder.
+LIMITS_FILE = 'can/safety_limits.yaml'
 
 #: Compiled-in maxima: the widest value any commissioning file may give (ISO 13849 thinking: the safety
 #: function's reaction time and the bus's range are fixed at design time, not by configuration).
@@ -105,10 +106,8 @@ def _integral(v: Any) -> bool:
 
 
 def default_limits_path() -> Path:
-    """``params/can/safety_limits.yaml`` next to the DBC the codec finds (source tree or ``$EXACT_ROOT``)."""
-    from exact.bridge.codec import DBC_RELATIVE_PATH, default_dbc_path
-
-    return default_dbc_path().parents[len(DBC_RELATIVE_PATH.parts) - 1] / LIMITS_RELATIVE_PATH
+    """``can/safety_limits.yaml`` of the params/ folder (:func:`exact.resources.params_dir`), beside the DBC."""
+    return params_path(LIMITS_FILE)
 
 
 def load_limits(path: str | Path | None = None) -> SafetyLimits:

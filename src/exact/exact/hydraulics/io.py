@@ -42,6 +42,7 @@ from exact.constants import CONTROL_PERIOD_S
 from exact.hydraulics.base import LinearBase
 from exact.hydraulics.effects.base import EFFECTS, Effect
 from exact.hydraulics.model import ValveModel
+from exact.resources import params_dir
 
 _TOP_KEYS = ('name', 'description', 'dt', 'payload_unit', 'base', 'effects')
 _BASE_KEYS = ('unit', 'step_s', 'neutral_hold', 'joints')
@@ -177,14 +178,11 @@ def save_model(model: ValveModel, path: str | Path) -> None:
 
 
 def plants_dir() -> Path:
-    """The folder of the shipped plants: $EXACT_ROOT/params/plants, else the repository's params/plants."""
-    root = os.environ.get('EXACT_ROOT')
-    candidates = [Path(root) / 'params' / 'plants'] if root else []
-    candidates.append(Path(__file__).resolve().parents[4] / 'params' / 'plants')
-    for c in candidates:
-        if c.is_dir():
-            return c
-    raise FileNotFoundError(f'no params/plants folder found; looked in {[str(c) for c in candidates]}')
+    """The folder of the shipped plants: ``plants/`` of the params folder (:func:`exact.resources.params_dir`)."""
+    folder = params_dir() / 'plants'
+    if not folder.is_dir():
+        raise FileNotFoundError(f'no plants folder {folder}')
+    return folder
 
 
 def plant_path(name: str) -> Path:

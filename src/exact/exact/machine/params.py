@@ -11,20 +11,11 @@ about 1 m^3); joint limits are the Volvo EC240 ones. Frames and angle convention
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from exact.config import load_dataclass
-
-
-def params_dir() -> Path:
-    """The repository's ``params/`` folder (``$EXACT_ROOT/params`` when set, else found from this file)."""
-    root = os.environ.get('EXACT_ROOT')
-    if root:
-        return Path(root) / 'params'
-    return Path(__file__).resolve().parents[4] / 'params'
-
+from exact.resources import params_dir
 
 #: Default parameter file of the machine.
 DEFAULT_EXCAVATOR_FILE = 'machine/excavator_21t.yaml'
