@@ -45,6 +45,8 @@ setup(
             'recorder = exact_ros.nodes.recorder:main',
             'act_policy = exact_ros.nodes.act_policy:main',
             'container = exact_ros.nodes.container:main',
+            'state_publisher = exact_ros.nodes.state_publisher:main',
+            'live_view = exact_ros.nodes.live_view:main',
         ],
     },
 )
