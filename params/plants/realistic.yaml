@@ -9,10 +9,12 @@
 #   (cylinder area ratio, gravity) scales it per direction.  Speeds start from zero at the dead-zone edge and
 #   saturate at ~75-85 % of full command.  Combined motions slow down when they need more than the pump gives
 #   (boom + stick at full: 659 L/min demanded -> both at 65 %).
+# Oil temperature (signal oil_temperature [degC]): gains are exactly as listed at the 50 degC operating
+# temperature the virtual excavator holds by default; a cold start (exact.sim.oil) makes them slower.
 # Not included: joint-angle geometry (its angle conventions belong to the machine model).
 name: realistic
 description: Realistic 21.5 t excavator valves (delay, spool lag, dead zone, saturation, asymmetry, payload,
-  flow sharing, sensor noise) on the Eq. 1 line.
+  oil temperature, flow sharing, sensor noise) on the Eq. 1 line.
 dt: 0.1
 payload_unit: m3
 base:
@@ -54,6 +56,12 @@ effects:
     joints:
       boom: {k_pos: 0.12, k_neg: -0.05}   # lifting 14 % slower with a full bucket, lowering 6 % faster
       bucket: {k_pos: 0.05, k_neg: 0.05}
+  - type: oil_temperature                 # speed ~ viscosity^-n (ISO VG 46, Reynolds' law); exactly 1 at 50 degC,
+    options: {ref_c: 50.0, beta: 0.032}   # the virtual excavator's default (warm, thermostat-held) temperature:
+    joints:                               # at 15 degC 0.71-0.76 of the speed, at 70 degC 1.17-1.21
+      all: {n: 0.25}
+      swing: {n: 0.3}
+      boom: {n: 0.3}
   - type: flow_sharing                    # one ~430 L/min pump for all functions
     params: {pump_lpm: 430.0}
     joints:                               # flow needed per rad/s (cylinder area x lever arm)

@@ -118,10 +118,11 @@ def test_delay_shifts_by_whole_steps():
     np.testing.assert_array_equal(v[:, 2:], plain[:, 2:])
     assert model.param_names('delay.*') == ['delay.swing.delay_s', 'delay.boom.delay_s', 'delay.stick.delay_s']
     np.testing.assert_allclose(model.param_grid('delay.boom.delay_s'), np.arange(21) * 0.1)
-    with pytest.raises(ConfigError, match='whole number of control steps'):
-        paper(Delay({'boom': {'delay_s': 0.25}}))
-    with pytest.raises(ConfigError, match='whole number'):
-        model.set_params({'delay.boom.delay_s': 0.15})
+    # between whole steps the delayed command is interpolated (issue 14; test_hydraulics_signals.py has more)
+    model.set_params({'delay.boom.delay_s': 0.15})
+    v = model.predict_velocity(valve)
+    moving = (valve[1:-1, 1] != 8190) & (valve[:-2, 1] != 8190)  # (the line is affine except at exact neutral)
+    np.testing.assert_allclose(v[2:, 1][moving], 0.5 * (plain[1:-1, 1] + plain[:-2, 1])[moving], rtol=1e-12)
 
 
 def test_saturation_bounds_speed():
@@ -311,7 +312,8 @@ def test_parameter_vector_interface():
     model = load_plant('realistic')
     names = model.param_names()
     assert names[:2] == ['base.swing.a', 'base.swing.b'] and 'flow_sharing.pump_lpm' in names
-    assert not any(n.startswith('delay.') for n in names)  # discrete: not in the default (continuous) set
+    assert 'delay.boom.delay_s' in names  # continuous (interpolated between steps), swept over whole steps first
+    assert model.param_spec('delay.boom.delay_s').sweep and not model.param_spec('delay.boom.delay_s').discrete
     x = model.get_params()
     lo, hi = model.param_bounds()
     assert len(x) == len(names) == len(lo) == len(hi) and np.all((lo <= x) & (x <= hi))

@@ -98,8 +98,10 @@ def test_fit_params_nonlinear_effects_and_delay_sweep():
     start.set_params({'lag.boom.tau_s': 0.1, 'lag.stick.tau_s': 0.5, 'dead_zone.boom.width': 0.05,
                       'dead_zone.stick.width': 0.4, 'delay.boom.delay_s': 0.0, 'delay.stick.delay_s': 0.5})
     which = ['lag.boom.tau_s', 'lag.stick.tau_s', 'dead_zone.*']
-    with pytest.raises(ValueError, match='discrete'):
-        fit_params(start, ['delay.boom.delay_s'], records)
+    # a delay is continuous: from a start on the right step it is refined (interpolated between steps)
+    near = truth.copy()
+    near.set_params({'delay.boom.delay_s': 0.16})
+    assert fit_params(near, ['delay.boom.delay_s'], records).values[0] == pytest.approx(0.2, abs=1e-6)
     # a delay alone is confounded with the (wrong) lag: sweep it with the joint's other parameters refitted
     sweep = sweep_param(start, 'delay.boom.delay_s', records, values=[0.0, 0.1, 0.2, 0.3, 0.4],
                         refit=['lag.boom.tau_s', 'dead_zone.boom.width'])

@@ -90,7 +90,7 @@ def test_every_effect_round_trip_exact(tmp_path):
     ('[{type: saturation, joints: {boom: {}}}, {type: delay, joints: {boom: {}}}]',
      r'effects\[1\] \(delay\): a command-stage effect cannot follow'),
     ('[{type: delay, joints: {boom: {}}}, {type: delay, joints: {swing: {}}}]', r"effects\[1\]: effect name 'delay'"),
-    ('[{type: delay, joints: {boom: {delay_s: 0.15}}}]', r'effects\[0\]: delay\.boom\.delay_s: 0.15'),
+    ('[{type: delay, joints: {boom: {delay_s: 2.5}}}]', r'effects\[0\]\.joints\.boom\.delay_s: 2.5 outside the bounds'),
     ('[{plugin: no_such_module:X, joints: {boom: {}}}]', r"effects\[0\]\.plugin: cannot import module"),
     ('[{plugin: exact.hydraulics:ValveModel, joints: {boom: {}}}]', r'effects\[0\]\.plugin: .* is not an Effect'),
     ('[{type: delay, plugin: a:B, joints: {boom: {}}}]', r"effects\[0\]: give exactly one of 'type'"),

@@ -43,6 +43,7 @@ import numpy as np
 from exact.config import ConfigError
 from exact.constants import CONTROL_PERIOD_S, JOINT_NAMES, NEUTRAL
 from exact.hydraulics.effects.base import Effect, Param
+from exact.hydraulics.signals import Signals
 
 #: Units the base line may be written in.
 UNITS: tuple[str, ...] = ('rad_per_step', 'rad_per_s')
@@ -101,7 +102,7 @@ class LinearBase(Effect):
         self._per_step = self.options.unit == 'rad_per_step'
         self._step_s = self.options.step_s
 
-    def apply(self, x: np.ndarray, q: np.ndarray, payload: np.ndarray) -> np.ndarray:
+    def apply(self, x: np.ndarray, q: np.ndarray, s: Signals) -> np.ndarray:
         v = self.p.a * (x + NEUTRAL) + self.p.b
         if self._per_step:
             v = v / self._step_s

@@ -6,8 +6,8 @@
   ``exact.workbench`` run on it.
 - ``fit_params``: any subset of a model's continuous parameters on the one-step prediction error of
   ``ValveModel.predict_velocity`` over one or several recordings.
-- ``sweep_param``: a discrete parameter (a delay) over its grid, optionally refitting others per value
-  (like MATLAB's ``delayest``).
+- ``sweep_param``: a parameter over a grid (a delay over the whole control steps, its default), optionally
+  refitting others per value (like MATLAB's ``delayest``); ``fit_params`` then refines a delay continuously.
 
 Data are ``FitData`` records; each recording is predicted from the reset state (valves at neutral), so
 filters never run across the boundary of two recordings.
@@ -49,6 +49,7 @@ class FitData:
         payload: Payload (N,) [model payload unit]; None = 0.
         weight: Per-sample weight (N,) or per sample and joint (N, 4), >= 0; 0 leaves a sample out (e.g. where
             a velocity is not valid). None = 1.
+        signals: Other measured signals by name, each (N,) (``exact.hydraulics.signals``), or None.
     """
 
     valve: np.ndarray
@@ -56,6 +57,7 @@ class FitData:
     q: np.ndarray | None = None
     payload: np.ndarray | None = None
     weight: np.ndarray | None = field(default=None)
+    signals: dict[str, np.ndarray] | None = None
 
     def __post_init__(self) -> None:
         valve = _array(self.valve, 'valve', (None, 4))
@@ -72,10 +74,12 @@ class FitData:
             if (w < 0).any():
                 raise ValueError('weight: must be >= 0')
             object.__setattr__(self, 'weight', w)
+        if self.signals is not None:
+            object.__setattr__(self, 'signals', {k: _array(v, f'signals[{k!r}]', (n,)) for k, v in self.signals.items()})
 
     @classmethod
     def from_positions(cls, valve: Any, q: Any, dt: float = CONTROL_PERIOD_S, payload: Any = None,
-                       weight: Any = None) -> FitData:
+                       weight: Any = None, signals: dict[str, Any] | None = None) -> FitData:
         """Velocities by forward difference qdot[n] = (q[n+1] - q[n]) / dt (the convention of
         ``ValveModel.simulate``); the last sample, which has no successor, is dropped."""
         q = _array(q, 'q', (None, 4))
@@ -83,7 +87,8 @@ class FitData:
         qdot = np.diff(q, axis=0) / dt
         cut = slice(0, len(q) - 1)
         return cls(valve[cut], qdot, q[cut], None if payload is None else np.asarray(payload, dtype=float)[cut],
-                   None if weight is None else np.asarray(weight, dtype=float)[cut])
+                   None if weight is None else np.asarray(weight, dtype=float)[cut],
+                   None if signals is None else {k: np.asarray(v, dtype=float)[cut] for k, v in signals.items()})
 
 
 def fit_linear(valve: Any, qdot: Any, *, unit: str = 'rad_per_step', step_s: float = CONTROL_PERIOD_S,
@@ -132,7 +137,7 @@ def residuals(model: ValveModel, data: FitData | Sequence[FitData]) -> np.ndarra
     """Weighted one-step prediction errors (predicted - measured) [rad/s] of every record, flattened."""
     out = []
     for r in _records(data):
-        e = model.predict_velocity(r.valve, r.q, r.payload) - r.qdot
+        e = model.predict_velocity(r.valve, r.q, r.payload, r.signals) - r.qdot
         if r.weight is not None:
             e = e * np.sqrt(r.weight)
         out.append(e.ravel())
@@ -143,7 +148,7 @@ def rmse(model: ValveModel, data: FitData | Sequence[FitData]) -> np.ndarray:
     """Per-joint RMS of the one-step prediction error (4,) [rad/s] (samples with weight 0 left out)."""
     sq, n = np.zeros(4), np.zeros(4)
     for r in _records(data):
-        e = model.predict_velocity(r.valve, r.q, r.payload) - r.qdot
+        e = model.predict_velocity(r.valve, r.q, r.payload, r.signals) - r.qdot
         w = np.ones_like(e) if r.weight is None else r.weight
         sq += (w * e ** 2).sum(axis=0)
         n += w.sum(axis=0)
@@ -336,8 +341,9 @@ def fit_params(model: ValveModel, which: str | Sequence[str] | None, data: FitDa
     Args:
         model: Start values and structure (not modified).
         which: Parameter names/patterns (``ValveModel.param_names``); None = every continuous parameter.
-            Discrete parameters (delays) cannot be fitted here: glob patterns skip them, naming one is an
-            error; sweep them with ``sweep_param``.
+            Discrete parameters (whole control steps) cannot be fitted here: glob patterns skip them, naming one
+            is an error; sweep them with ``sweep_param``. A delay is continuous: start it near the right whole
+            step (``sweep_param``), its error has a local minimum per step.
         data: One or several recordings.
         max_iter: Iteration limit of the engine (``least_squares``).
 

@@ -3,13 +3,16 @@
 Signal chain of one control step (joint arrays always (swing, boom, stick, bucket), shape (..., 4)):
 
     V [counts] -> d = V - 8190 -> command effects (delay, lag, slew, dead zone) -> base line (Eq. 1)
-      -> velocity [rad/s] -> velocity effects (saturation, asymmetry, payload, geometry, flow sharing) -> qdot
+      -> velocity [rad/s] -> velocity effects (saturation, asymmetry, payload, oil temperature, geometry, flow
+      sharing) -> qdot
+    signals (payload, time, oil temperature, ...; ``exact.hydraulics.signals``) -> the effects that declare them
     q [rad] -> measurement effects (noise) -> measured q      (ValveModel.measure, separate from the motion)
 
 Three ways to run a model, which agree exactly when fed the same positions:
 
-- ``step(valve, q, payload)``: one control step, stateful (delay lines, spool states); ``reset()`` restarts.
-- ``predict_velocity(valve, q, payload)``: a whole sequence at once with the measured positions (one-step
+- ``step(valve, q, payload, signals)``: one control step, stateful (delay lines, spool states); ``reset()``
+  restarts.
+- ``predict_velocity(valve, q, payload, signals)``: a whole sequence at once with the measured positions (one-step
   prediction), vectorised over time; the causal filters run over the whole sequence from the reset state.
   This is what fitting uses.
 - ``simulate(valve, q0, payload)``: free run, explicit Euler q[n+1] = q[n] + dt * qdot[n] from q0.
@@ -32,6 +35,7 @@ from exact.config import ConfigError
 from exact.constants import CONTROL_PERIOD_S, JOINT_NAMES, NEUTRAL, VALVE_MAX, VALVE_MIN
 from exact.hydraulics.base import LinearBase
 from exact.hydraulics.effects.base import Effect, Param
+from exact.hydraulics.signals import ALWAYS, Signals, check_name, column
 
 #: Units the payload may be given in (documentation of the payload effect's k; the model only passes it on).
 PAYLOAD_UNITS: tuple[str, ...] = ('m3', 'kg')
@@ -48,7 +52,7 @@ class ValveModel:
     Attributes:
         base: The Eq. 1 line (parameters 'base.<joint>.a', 'base.<joint>.b').
         effects: The effects in application order (command, then velocity, then measurement stage).
-        dt: Control period [s]; delays are whole steps of it, the lag is discretised with it, ``simulate``
+        dt: Control period [s]; delays are interpolated between its steps, the lag is discretised with it, ``simulate``
             integrates with it.
         name: Short name of the plant ('realistic').
         description: Free text.
@@ -91,6 +95,9 @@ class ValveModel:
         self._velocity = [e for e in effects if e.stage == 'velocity']
         self._measurement = [e for e in effects if e.stage == 'measurement']
         self.uses_position = any(e.uses_position for e in (base, *self._command, *self._velocity))
+        #: Signals the effects read besides payload and time (``Effect.inputs``), sorted.
+        self.inputs: tuple[str, ...] = tuple(sorted({n for e in (base, *effects) for n in type(e).inputs
+                                                     if n not in ALWAYS}))
         self._keys: list[tuple[str, Effect, str | None, Param]] = [
             (key, e, joint, spec) for e in (base, *effects) for key, joint, spec in e.param_keys()]
         self._index = {k[0]: i for i, k in enumerate(self._keys)}
@@ -98,39 +105,46 @@ class ValveModel:
 
     # ------------------------------------------------------------------ running
     def reset(self) -> None:
-        """Restart every state: delay lines and spools at neutral, noise generators at their seeds."""
+        """Restart every state: delay lines and spools at neutral, noise generators at their seeds, time at 0."""
+        self._steps = 0
         for e in (self.base, *self.effects):
             e.reset()
 
-    def step(self, valve: Any, q: Any = None, payload: float = 0.0) -> np.ndarray:
+    def step(self, valve: Any, q: Any = None, payload: float | None = None,
+             signals: Mapping[str, Any] | Signals | None = None) -> np.ndarray:
         """One control step.
 
         Args:
             valve: Valve commands (4,) [counts] in [0, 16380].
             q: Joint positions (4,) [rad] (needed if an effect depends on them, e.g. geometry).
-            payload: Payload [payload_unit], >= 0.
+            payload: Payload [payload_unit], >= 0 (None: 0, or ``signals['payload']``).
+            signals: Measured signals of this step by name, scalars ({'oil_temperature': 45.0}); ``time``
+                defaults to the time since ``reset`` (steps x dt).
 
         Returns:
             Joint velocities (4,) [rad/s]. Advances the internal state.
         """
         d = self._valve(valve, 1) - NEUTRAL
         q = self._positions(q, (4,))
-        pl = self._payload(payload, None)
+        sig = self.signals(payload, signals, None)
+        self._steps += 1
         x = d
         for e in self._command:
-            x = self._masked(e, e.step(x, q, pl), x)
-        v = self.base.apply(x, q, pl)
+            x = self._masked(e, e.step(x, q, sig), x)
+        v = self.base.apply(x, q, sig)
         for e in self._velocity:
-            v = self._masked(e, e.step(v, q, pl), v)
+            v = self._masked(e, e.step(v, q, sig), v)
         return v
 
-    def predict_velocity(self, valve: Any, q: Any = None, payload: Any = None) -> np.ndarray:
+    def predict_velocity(self, valve: Any, q: Any = None, payload: Any = None,
+                         signals: Mapping[str, Any] | Signals | None = None) -> np.ndarray:
         """Velocities of a whole sequence from the reset state, using the given (measured) positions.
 
         Args:
             valve: Valve commands (N, 4) [counts].
             q: Joint positions (N, 4) [rad] at which each command acts (needed if an effect depends on them).
-            payload: Payload (N,) or a scalar [payload_unit]; None = 0.
+            payload: Payload (N,) or a scalar [payload_unit]; None = 0 (or ``signals['payload']``).
+            signals: Measured signals by name, each (N,) or a scalar; ``time`` defaults to n x dt.
 
         Returns:
             Joint velocities (N, 4) [rad/s]; equal to N calls of ``step`` after ``reset``. The step state is
@@ -138,17 +152,18 @@ class ValveModel:
         """
         d = self._valve(valve, 2) - NEUTRAL
         q = self._positions(q, d.shape)
-        pl = self._payload(payload, len(d))
+        sig = self.signals(payload, signals, len(d))
         x = d
         for e in self._command:
-            x = self._masked(e, e.batch(x, q, pl), x)
-        v = self.base.apply(x, q, pl)
+            x = self._masked(e, e.batch(x, q, sig), x)
+        v = self.base.apply(x, q, sig)
         for e in self._velocity:
-            v = self._masked(e, e.batch(v, q, pl), v)
+            v = self._masked(e, e.batch(v, q, sig), v)
         return v
 
     def simulate(self, valve: Any, q0: Any, payload: Any = None, dt: float | None = None,
-                 vectorised: bool | None = None) -> tuple[np.ndarray, np.ndarray]:
+                 vectorised: bool | None = None, signals: Mapping[str, Any] | Signals | None = None
+                 ) -> tuple[np.ndarray, np.ndarray]:
         """Free-run simulation from the reset state, explicit Euler.
 
         Args:
@@ -159,11 +174,12 @@ class ValveModel:
                 dt (``with_dt``) to integrate at another rate.
             vectorised: None: run as one batch when no effect depends on the positions, else step by step;
                 False forces the step loop (both give the same numbers).
+            signals: Measured signals by name, each (N,) or a scalar (see ``predict_velocity``).
 
         Returns:
             q (N, 4) [rad]: positions at which each command acts (q[0] = q0, q[n+1] = q[n] + dt * qdot[n]; the
             position after the last command is q[-1] + dt * qdot[-1]), and qdot (N, 4) [rad/s].
-            ``predict_velocity(valve, q, payload)`` reproduces qdot exactly. Joint limits are not applied.
+            ``predict_velocity(valve, q, payload, signals)`` reproduces qdot exactly. Joint limits are not applied.
         """
         if dt is not None and float(dt) != self.dt:
             raise ValueError(f'simulate: dt={dt} differs from the model dt={self.dt} s (delays and lags are '
@@ -171,13 +187,13 @@ class ValveModel:
         valve = self._valve(valve, 2)
         q0 = self._positions(q0, (4,), required=True, name='q0')
         n = len(valve)
-        pl = self._payload(payload, n)[:, 0]
+        sig = self.signals(payload, signals, n)
         if vectorised is None:
             vectorised = not self.uses_position
         if vectorised:
             if self.uses_position:
                 raise ValueError('simulate: vectorised=True needs a model whose effects ignore the positions')
-            qdot = self.predict_velocity(valve, None, pl)
+            qdot = self.predict_velocity(valve, None, signals=sig)
             q = np.add.accumulate(np.vstack([q0[None], self.dt * qdot[:-1]]), axis=0)[:n]
             return q, qdot
         model = self.copy()
@@ -187,7 +203,7 @@ class ValveModel:
         qn = q0.copy()
         for i in range(n):
             q[i] = qn
-            qdot[i] = model.step(valve[i], qn, pl[i])
+            qdot[i] = model.step(valve[i], qn, signals=sig.row(i))
             qn = qn + self.dt * qdot[i]
         return q, qdot
 
@@ -199,9 +215,9 @@ class ValveModel:
         q = np.array(q, dtype=float)
         if q.shape[-1:] != (4,):
             raise ValueError(f'measure: q must have shape (..., 4) [rad], got {q.shape}')
-        pl = np.zeros(q.shape[:-1] + (1,))
+        sig = Signals({'payload': np.zeros(q.shape[:-1] + (1,))})
         for e in self._measurement:
-            q = self._masked(e, e.apply(q, q, pl), q)
+            q = self._masked(e, e.apply(q, q, sig), q)
         return q
 
     @staticmethod
@@ -236,32 +252,49 @@ class ValveModel:
             raise ValueError(f'{name}: non-finite value at index {_where_bad(ok)}')
         return a
 
-    @staticmethod
-    def _payload(payload: Any, n: int | None) -> np.ndarray:
-        if payload is None:
-            return np.zeros((1,) if n is None else (n, 1))
-        a = np.asarray(payload, dtype=float)
-        if n is None:
-            if a.ndim != 0:
-                raise ValueError(f'payload: expected a scalar for one step, got shape {a.shape}')
-            a = a.reshape(1)
-        elif a.ndim == 0:
-            a = np.full((n, 1), float(a))
-        elif a.shape == (n,):
-            a = a[:, None]
-        else:
-            raise ValueError(f'payload: expected shape ({n},) or a scalar, got {a.shape}')
-        ok = np.isfinite(a) & (a >= 0)
-        if not ok.all():
-            raise ValueError(f'payload: value {a[_where_bad(ok)]} at index {_where_bad(ok)[0]} is not finite and >= 0')
-        return a
+    def signals(self, payload: Any, signals: Mapping[str, Any] | Signals | None, n: int | None) -> Signals:
+        """The checked ``Signals`` of one step (``n`` None: each (1,)) or a sequence of n steps (each (n, 1)).
+
+        ``payload`` (or ``signals['payload']``) defaults to 0 and must be >= 0; ``time`` defaults to the time since
+        ``reset`` (one step) or n x dt (a sequence); every input of the effects must be given or have a neutral
+        default (``Effect.signal_default``). A ``Signals`` built by this method passes unchanged.
+        """
+        if isinstance(signals, Signals) and payload is None and all(k in signals for k in (*ALWAYS, *self.inputs)):
+            return signals
+        given = dict(signals or {})
+        if payload is not None:
+            if 'payload' in given:
+                raise ValueError('payload: given both as the payload argument and in signals')
+            given['payload'] = payload
+        out = {check_name(name, 'signals'): column(v, name, n) for name, v in given.items()}
+        pl = out.get('payload')
+        if pl is None:
+            out['payload'] = np.zeros((1,) if n is None else (n, 1))
+        elif not (pl >= 0).all():
+            i = int(np.argwhere(~(pl >= 0).reshape(-1))[0][0])
+            raise ValueError(f'payload: value {pl.reshape(-1)[i]} at index {i} is not finite and >= 0')
+        if 'time' not in out:
+            out['time'] = np.array([self._steps * self.dt]) if n is None else (self.dt * np.arange(n))[:, None]
+        for name in self.inputs:
+            if name not in out:
+                out[name] = self._signal_default(name, n)
+        return Signals(out)
+
+    def _signal_default(self, name: str, n: int | None) -> np.ndarray:
+        users = [e for e in (self.base, *self.effects) if name in type(e).inputs]
+        for e in users:
+            value = e.signal_default(name)
+            if value is not None:
+                return np.full((1,) if n is None else (n, 1), float(value))
+        raise ValueError(f'signal {name!r}: effects {[e.name for e in users]} need it; give signals='
+                         f'{{{name!r}: ...}}')
 
     # ------------------------------------------------------------------ parameters
     def param_names(self, which: str | Sequence[str] | None = None) -> list[str]:
         """Names of the selected parameters, in model order.
 
         Args:
-            which: None: every continuous parameter (discrete ones, like delays, are left out); a name or glob
+            which: None: every continuous parameter (discrete ones are left out; delays are continuous); a name or glob
                 pattern ('base.*', 'dead_zone.boom.width', '*.boom.*'), or a list of them (each must match).
         """
         return [self._keys[i][0] for i in self._select(which)]
@@ -321,10 +354,11 @@ class ValveModel:
         return self._keys[self._index[name]][3]
 
     def param_grid(self, name: str) -> np.ndarray:
-        """Candidate values of a discrete parameter: every whole number of steps of dt within its bounds."""
+        """Candidate values of a discrete or swept parameter (a delay): every whole number of steps of dt within
+        its bounds."""
         spec = self.param_spec(name)
-        if not spec.discrete:
-            raise ValueError(f'{name} is continuous; only discrete parameters have a grid')
+        if not (spec.discrete or spec.sweep):
+            raise ValueError(f'{name} is continuous; only discrete and swept parameters have a grid')
         lo = int(np.ceil(spec.lower / self.dt - 1e-9))
         hi = int(np.floor(spec.upper / self.dt + 1e-9))
         return np.arange(lo, hi + 1) * self.dt
@@ -346,7 +380,7 @@ class ValveModel:
         return copy.deepcopy(self)
 
     def with_dt(self, dt: float) -> ValveModel:
-        """A copy discretised with another control period [s] (delays must be whole steps of it)."""
+        """A copy discretised with another control period [s]."""
         return ValveModel(copy.deepcopy(self.base), copy.deepcopy(list(self.effects)), dt=dt, name=self.name,
                           description=self.description, payload_unit=self.payload_unit)
 

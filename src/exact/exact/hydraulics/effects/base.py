@@ -16,9 +16,11 @@ to handle "not configured" joints itself. Settings that are not fitted (a shape 
 effect's ``Options``: a frozen dataclass loaded with ``exact.config.from_dict``.
 
 An effect computes with numpy on arrays of shape (..., 4) in joint order (swing, boom, stick, bucket):
-``apply(x, q, payload)`` is the stateless form, used for both a single step (x (4,)) and a whole sequence
-(x (N, 4)). Stateful effects (delay, lag) override ``batch`` (whole sequence from the reset state),
-``step`` (one step, advancing the internal state) and ``reset``; both forms must give the same numbers.
+``apply(x, q, s)`` is the stateless form, used for both a single step (x (4,)) and a whole sequence
+(x (N, 4)); ``s`` holds the measured signals (``exact.hydraulics.signals.Signals``: ``s.payload``, ``s.time`` and
+those named in the effect's ``inputs``, each (..., 1)). Stateful effects (delay, lag) override ``batch`` (whole
+sequence from the reset state), ``step`` (one step, advancing the internal state) and ``reset``; both forms must
+give the same numbers.
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ import numpy as np
 
 from exact.config import ConfigError, from_dict, to_dict
 from exact.constants import JOINT_NAMES, N_JOINTS, NEUTRAL
+from exact.hydraulics.signals import Signals
 
 #: Full valve deflection from neutral [counts]; the command stage works on d = V - NEUTRAL in [-FULL, FULL].
 FULL: float = float(NEUTRAL)
@@ -57,6 +60,8 @@ class Param:
         per_joint: True: one value per joint the effect acts on; False: one value for the effect.
         discrete: True: the value must be a whole number of control steps (a multiple of the model's dt);
             such parameters are swept on ``ValveModel.param_grid`` rather than fitted continuously.
+        sweep: True (a continuous parameter whose error has a local minimum near every control step, like a
+            delay): fits first sweep it over the whole steps of ``ValveModel.param_grid``, then refine it.
     """
 
     name: str
@@ -67,6 +72,7 @@ class Param:
     doc: str = ''
     per_joint: bool = True
     discrete: bool = False
+    sweep: bool = False
 
     def __post_init__(self) -> None:
         if not self.name.isidentifier():
@@ -114,6 +120,9 @@ class Effect:
         Options: Frozen dataclass of non-fitted settings (default: none).
         uses_position: Whether the output depends on the joint positions q. Default True (safe); effects that
             ignore q set False, which lets ``ValveModel.simulate`` run as one vectorised batch.
+        inputs: Names of the measured signals it reads besides ``payload`` and ``time`` (always there), e.g.
+            ``('oil_temperature',)``; the model requires them (or their ``signal_default``) and the workbench
+            diagnoses the effect only on data that carry them.
 
     Inside ``apply``/``step``/``batch``: ``self.p.<name>`` is a per-joint parameter as an array (4,) (values
     of joints the effect does not act on are defaults and their output is discarded) or a global parameter
@@ -125,6 +134,7 @@ class Effect:
     params: ClassVar[tuple[Param, ...]] = ()
     Options: ClassVar[type] = NoOptions
     uses_position: ClassVar[bool] = True
+    inputs: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self, joints: Mapping[str, Mapping[str, Any] | None] | Iterable[str] | str | None = None,
                  params: Mapping[str, Any] | None = None, options: Any = None, name: str | None = None,
@@ -145,6 +155,9 @@ class Effect:
         where = where or cls.__name__
         if cls.stage not in ('command', 'velocity', 'measurement'):
             raise ConfigError(f'{where}: effect class {cls.__name__} has invalid stage {cls.stage!r}')
+        if isinstance(cls.inputs, str) or not all(isinstance(n, str) and n.isidentifier() for n in cls.inputs):
+            raise ConfigError(f'{where}: effect class {cls.__name__}: inputs must be a tuple of signal names, got '
+                              f'{cls.inputs!r}')
         self.name: str = name if name is not None else default_name(cls)
         reserved = self.name == 'base' and cls.type_name != 'base'
         if not isinstance(self.name, str) or not self.name.isidentifier() or reserved:
@@ -307,17 +320,22 @@ class Effect:
     def prepare(self) -> None:
         """Recompute derived quantities after a parameter or dt change (override if needed)."""
 
-    def apply(self, x: np.ndarray, q: np.ndarray, payload: np.ndarray) -> np.ndarray:
-        """Stateless effect on x (..., 4); q (..., 4) [rad]; payload (..., 1) [payload unit]."""
+    def apply(self, x: np.ndarray, q: np.ndarray, s: Signals) -> np.ndarray:
+        """Stateless effect on x (..., 4); q (..., 4) [rad]; s the signals, each (..., 1) (``s.payload``, ...)."""
         raise NotImplementedError(f'{type(self).__name__} must implement apply() (or batch() and step())')
 
-    def batch(self, x: np.ndarray, q: np.ndarray, payload: np.ndarray) -> np.ndarray:
+    def batch(self, x: np.ndarray, q: np.ndarray, s: Signals) -> np.ndarray:
         """Effect on a whole sequence x (N, 4), starting from the reset state; does not touch step state."""
-        return self.apply(x, q, payload)
+        return self.apply(x, q, s)
 
-    def step(self, x: np.ndarray, q: np.ndarray, payload: np.ndarray) -> np.ndarray:
+    def step(self, x: np.ndarray, q: np.ndarray, s: Signals) -> np.ndarray:
         """Effect on one step x (4,), advancing the internal state."""
-        return self.apply(x, q, payload)
+        return self.apply(x, q, s)
+
+    def signal_default(self, name: str) -> float | None:
+        """Value of input signal ``name`` at which the effect is neutral, used when no one gives the signal
+        (None: the signal is required). Override for an effect with a natural reference (a temperature)."""
+        return None
 
     def reset(self) -> None:
         """Return to the initial state (valves at neutral for a long time)."""

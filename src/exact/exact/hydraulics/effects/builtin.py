@@ -2,7 +2,7 @@
 
 Command stage (x = valve deviation from neutral d = V - 8190 [counts]), in the usual order:
 
-- ``delay``: transport delay, whole control steps.
+- ``delay``: transport delay, any value (interpolated between control steps).
 - ``lag``: first-order spool lag (time constant).
 - ``slew``: spool slew-rate limit (full deflections per second).
 - ``dead_zone``: spool overlap around neutral (continuous, rescaled variant).
@@ -11,7 +11,8 @@ Velocity stage (x = joint velocity [rad/s] after the Eq. 1 line), in the usual o
 
 - ``saturation``: maximum |velocity| (hard clip or tanh).
 - ``asymmetry``: separate gain for positive and negative motion (area ratio, gravity).
-- ``payload``: gain falls (or rises) linearly with payload, per direction.
+- ``payload``: gain falls (or rises) linearly with payload, per direction (signal ``payload``).
+- ``oil_temperature``: gain follows the oil viscosity (signal ``oil_temperature`` [degC]).
 - ``geometry``: gain as a Fourier series of the joint's own angle.
 - ``flow_sharing``: joints on one pump are scaled down together when their total flow demand exceeds it.
 
@@ -32,6 +33,7 @@ import numpy as np
 from scipy.signal import lfilter
 
 from exact.hydraulics.effects.base import FULL, Effect, Param, register_effect
+from exact.hydraulics.signals import Signals
 
 _J = np.arange(4)
 
@@ -39,41 +41,60 @@ _J = np.arange(4)
 # ============================================================================ command stage
 @register_effect
 class Delay(Effect):
-    """Input (transport) delay: d_out[n] = d[n - k] with k = delay_s / dt whole steps; neutral before start.
+    """Input (transport) delay of ``delay_s`` [s], any value (not only whole control steps); neutral before start.
 
-    ``delay_s`` is discrete: it must be a multiple of the model's dt (sweep it on ``ValveModel.param_grid``).
-    Changing it resets the delay line.
+    With delay_s = (k + f) * dt (k whole steps, 0 <= f < 1) and the command held over each step (zero-order hold),
+    the delayed command acts for the fraction 1 - f of step n as d[n - k] and for f as d[n - k - 1], so the
+    model takes their average: d_out[n] = (1 - f) * d[n - k] + f * d[n - k - 1] (linear interpolation between
+    control steps; f = 0 is exactly the whole-step shift d[n - k]). ``delay_s`` is continuous (fitted as such);
+    its error has a local minimum near every whole step, so fits sweep it over ``ValveModel.param_grid`` first
+    (``Param.sweep``). Changing it resets the delay line.
     """
 
     type_name: ClassVar[str] = 'delay'
     stage: ClassVar[str] = 'command'
     uses_position: ClassVar[bool] = False
     params: ClassVar[tuple[Param, ...]] = (
-        Param('delay_s', 0.0, 0.0, 2.0, unit='s', doc='command-to-flow delay (whole control steps)', discrete=True),
+        Param('delay_s', 0.0, 0.0, 2.0, unit='s', doc='command-to-flow delay (interpolated between control steps)',
+              sweep=True),
     )
 
     def prepare(self) -> None:
-        self._k = self.steps('delay_s')
-        self._len = int(self._k.max()) + 1
+        steps = self.p.delay_s / self.dt
+        whole = np.rint(steps)
+        near = np.abs(steps - whole) < 1e-9  # 0.3 / 0.1 = 2.9999999999999996 is 3 whole steps
+        self._k = np.where(near, whole, np.floor(steps)).astype(int)
+        self._f = np.where(near, 0.0, np.clip(steps - self._k, 0.0, 1.0))
+        self._len = int(self._k.max()) + 2
         self.reset()
 
     def reset(self) -> None:
         self._hist = np.zeros((self._len, 4))
         self._ptr = 0
 
-    def step(self, x: np.ndarray, q: np.ndarray, payload: np.ndarray) -> np.ndarray:
+    def step(self, x: np.ndarray, q: np.ndarray, s: Signals) -> np.ndarray:
         self._ptr = (self._ptr + 1) % self._len
         self._hist[self._ptr] = x
-        return self._hist[(self._ptr - self._k) % self._len, _J]
+        a = self._hist[(self._ptr - self._k) % self._len, _J]
+        b = self._hist[(self._ptr - self._k - 1) % self._len, _J]
+        return (1.0 - self._f) * a + self._f * b
 
-    def batch(self, x: np.ndarray, q: np.ndarray, payload: np.ndarray) -> np.ndarray:
+    def batch(self, x: np.ndarray, q: np.ndarray, s: Signals) -> np.ndarray:
         out = np.zeros_like(x)
-        for j, k in enumerate(self._k):
-            if k == 0:
-                out[:, j] = x[:, j]
-            elif k < len(x):
-                out[k:, j] = x[:-k, j]
+        for j, (k, f) in enumerate(zip(self._k, self._f)):
+            a, b = _shifted(x[:, j], k), _shifted(x[:, j], k + 1)
+            out[:, j] = (1.0 - f) * a + f * b
         return out
+
+
+def _shifted(col: np.ndarray, k: int) -> np.ndarray:
+    """col delayed by k whole steps, zeros (neutral) before the start."""
+    if k == 0:
+        return col
+    out = np.zeros_like(col)
+    if k < len(col):
+        out[k:] = col[:-k]
+    return out
 
 
 @register_effect
@@ -103,11 +124,11 @@ class SpoolLag(Effect):
     def reset(self) -> None:
         self._y = np.zeros(4)
 
-    def step(self, x: np.ndarray, q: np.ndarray, payload: np.ndarray) -> np.ndarray:
+    def step(self, x: np.ndarray, q: np.ndarray, s: Signals) -> np.ndarray:
         self._y = self._alpha * x + self._c * self._y
         return self._y.copy()
 
-    def batch(self, x: np.ndarray, q: np.ndarray, payload: np.ndarray) -> np.ndarray:
+    def batch(self, x: np.ndarray, q: np.ndarray, s: Signals) -> np.ndarray:
         out = np.empty_like(x)
         for j in range(4):
             if self._c[j] == 0.0:
@@ -141,11 +162,11 @@ class SlewLimit(Effect):
     def reset(self) -> None:
         self._y = np.zeros(4)
 
-    def step(self, x: np.ndarray, q: np.ndarray, payload: np.ndarray) -> np.ndarray:
+    def step(self, x: np.ndarray, q: np.ndarray, s: Signals) -> np.ndarray:
         self._y = self._y + np.clip(x - self._y, -self._m, self._m)
         return self._y.copy()
 
-    def batch(self, x: np.ndarray, q: np.ndarray, payload: np.ndarray) -> np.ndarray:
+    def batch(self, x: np.ndarray, q: np.ndarray, s: Signals) -> np.ndarray:
         out = np.empty_like(x)
         for j in range(4):
             m = float(self._m[j])
@@ -180,7 +201,7 @@ class DeadZone(Effect):
         self._t = self.p.width * FULL
         self._k = 1.0 / (1.0 - self.p.width)
 
-    def apply(self, x: np.ndarray, q: np.ndarray, payload: np.ndarray) -> np.ndarray:
+    def apply(self, x: np.ndarray, q: np.ndarray, s: Signals) -> np.ndarray:
         return np.sign(x) * (np.maximum(np.abs(x) - self._t, 0.0) * self._k)
 
 
@@ -213,7 +234,7 @@ class Saturation(Effect):
     )
     Options: ClassVar[type] = SaturationOptions
 
-    def apply(self, x: np.ndarray, q: np.ndarray, payload: np.ndarray) -> np.ndarray:
+    def apply(self, x: np.ndarray, q: np.ndarray, s: Signals) -> np.ndarray:
         m = self.p.max_speed
         if self.options.shape == 'tanh':
             return m * np.tanh(x / m)
@@ -236,7 +257,7 @@ class Asymmetry(Effect):
         Param('gain_neg', 1.0, 0.0, 5.0, unit='-', doc='gain for negative velocity'),
     )
 
-    def apply(self, x: np.ndarray, q: np.ndarray, payload: np.ndarray) -> np.ndarray:
+    def apply(self, x: np.ndarray, q: np.ndarray, s: Signals) -> np.ndarray:
         return np.where(x > 0, x * self.p.gain_pos, x * self.p.gain_neg)
 
 
@@ -252,14 +273,71 @@ class Payload(Effect):
     type_name: ClassVar[str] = 'payload'
     stage: ClassVar[str] = 'velocity'
     uses_position: ClassVar[bool] = False
+    inputs: ClassVar[tuple[str, ...]] = ('payload',)
     params: ClassVar[tuple[Param, ...]] = (
         Param('k_pos', 0.0, -1.0, 10.0, unit='1/payload unit', doc='relative slow-down per payload, v > 0'),
         Param('k_neg', 0.0, -1.0, 10.0, unit='1/payload unit', doc='relative slow-down per payload, v < 0'),
     )
 
-    def apply(self, x: np.ndarray, q: np.ndarray, payload: np.ndarray) -> np.ndarray:
+    def apply(self, x: np.ndarray, q: np.ndarray, s: Signals) -> np.ndarray:
         k = np.where(x > 0, self.p.k_pos, self.p.k_neg)
-        return x * np.maximum(1.0 - k * payload, 0.0)
+        return x * np.maximum(1.0 - k * s.payload, 0.0)
+
+
+@dataclass(frozen=True)
+class OilTemperatureOptions:
+    """Settings of ``oil_temperature`` (properties of the oil and the reference, not fitted).
+
+    Attributes:
+        ref_c: Reference temperature [degC] at which the gain is exactly 1 (the base line's speeds hold there):
+            the machine's operating temperature (the virtual excavator's thermostat, 50 degC).
+        beta: Viscosity-temperature coefficient of the oil [1/K] in Reynolds' law nu(T) = nu_ref exp(-beta (T -
+            ref_c)); ISO VG 46 mineral oil (46 cSt at 40 degC, 6.8 cSt at 100 degC): ln(46 / 6.8) / 60 = 0.032.
+    """
+
+    ref_c: float = 50.0
+    beta: float = 0.032
+
+    def __post_init__(self) -> None:
+        if not -40.0 <= self.ref_c <= 150.0:
+            raise ValueError(f'ref_c: {self.ref_c} degC outside [-40, 150]')
+        if not 0.0 < self.beta < 1.0:
+            raise ValueError(f'beta: {self.beta} 1/K must be in (0, 1)')
+
+
+@register_effect
+class OilTemperature(Effect):
+    """Oil-temperature (viscosity) dependence: v * (nu(T) / nu_ref) ** -n = v * exp(n * beta * (T - ref_c)).
+
+    Cold oil is viscous: the pressure lost in hoses, pilot lines and valve passages rises and the joints move
+    slower for the same command, by tens of percent from a cold start; warm oil the other way. The speed is taken
+    to scale with the viscosity to the power -n (n per joint, fitted; 0 = no dependence), the viscosity following
+    Reynolds' exponential law with the oil's ``beta`` (options). With n = 0.3 and ISO VG 46, the speed at 15 degC
+    is exp(-0.3 * 0.032 * 35) = 0.71 of that at 50 degC, at 70 degC 1.21. At T = ``ref_c`` the gain is exactly 1.
+    Input signal ``oil_temperature`` [degC]; without one it is evaluated at ``ref_c`` (neutral).
+    """
+
+    type_name: ClassVar[str] = 'oil_temperature'
+    stage: ClassVar[str] = 'velocity'
+    uses_position: ClassVar[bool] = False
+    inputs: ClassVar[tuple[str, ...]] = ('oil_temperature',)
+    params: ClassVar[tuple[Param, ...]] = (
+        Param('n', 0.0, -3.0, 3.0, unit='-', doc='speed ~ viscosity ** -n (0: no temperature dependence)'),
+    )
+    Options: ClassVar[type] = OilTemperatureOptions
+
+    def prepare(self) -> None:
+        self._k = self.p.n * self.options.beta
+
+    def gain(self, temperature: np.ndarray) -> np.ndarray:
+        """The gain (..., 4) at oil temperatures (..., 1) [degC]."""
+        return np.exp(self._k * (temperature - self.options.ref_c))
+
+    def apply(self, x: np.ndarray, q: np.ndarray, s: Signals) -> np.ndarray:
+        return x * self.gain(s.oil_temperature)
+
+    def signal_default(self, name: str) -> float | None:
+        return self.options.ref_c if name == 'oil_temperature' else None
 
 
 @register_effect
@@ -286,7 +364,7 @@ class Geometry(Effect):
         g = 1.0 + p.c1 * np.cos(q) + p.s1 * np.sin(q) + p.c2 * np.cos(2.0 * q) + p.s2 * np.sin(2.0 * q)
         return np.maximum(g, 0.0)
 
-    def apply(self, x: np.ndarray, q: np.ndarray, payload: np.ndarray) -> np.ndarray:
+    def apply(self, x: np.ndarray, q: np.ndarray, s: Signals) -> np.ndarray:
         return x * self.gain(q)
 
 
@@ -315,7 +393,7 @@ class FlowSharing(Effect):
         f = np.abs(v) * self._c
         return f[..., 0] + f[..., 1] + f[..., 2] + f[..., 3]
 
-    def apply(self, x: np.ndarray, q: np.ndarray, payload: np.ndarray) -> np.ndarray:
+    def apply(self, x: np.ndarray, q: np.ndarray, s: Signals) -> np.ndarray:
         pump = self.p.pump_lpm
         return x * (pump / np.maximum(self.demand(x)[..., None], pump))  # exactly 1 at or under capacity
 
@@ -359,5 +437,5 @@ class SensorNoise(Effect):
     def reset(self) -> None:
         self._rng = np.random.default_rng(self.options.seed)
 
-    def apply(self, x: np.ndarray, q: np.ndarray, payload: np.ndarray) -> np.ndarray:
+    def apply(self, x: np.ndarray, q: np.ndarray, s: Signals) -> np.ndarray:
         return x + self.p.std * self._rng.standard_normal(x.shape)
