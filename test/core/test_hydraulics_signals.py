@@ -1,4 +1,4 @@
-"""exact.hydraulics: effects that read measured signals (oil temperature, user inputs) and sub-step delays (issue 14)."""
+"""exact.hydraulics: effects reading measured signals (oil temperature, user inputs); sub-step delays (issue 14)."""
 
 import numpy as np
 import pytest

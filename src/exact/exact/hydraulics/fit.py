@@ -75,7 +75,8 @@ class FitData:
                 raise ValueError('weight: must be >= 0')
             object.__setattr__(self, 'weight', w)
         if self.signals is not None:
-            object.__setattr__(self, 'signals', {k: _array(v, f'signals[{k!r}]', (n,)) for k, v in self.signals.items()})
+            sig = {k: _array(v, f'signals[{k!r}]', (n,)) for k, v in self.signals.items()}
+            object.__setattr__(self, 'signals', sig)
 
     @classmethod
     def from_positions(cls, valve: Any, q: Any, dt: float = CONTROL_PERIOD_S, payload: Any = None,
