@@ -96,6 +96,12 @@ def make_valve_command(t: float, values: Sequence[float], frame_id: str = schema
     return VC(header=header(t, frame_id), swing=int(r[0]), boom=int(r[1]), stick=int(r[2]), bucket=int(r[3]))
 
 
+def make_temperature(t: float, celsius: float, variance: float = 0.0, frame_id: str = schema.FRAME_BASE):
+    """sensor_msgs/Temperature with header stamp ``t`` [s]: ``celsius`` [degC], ``variance`` [degC^2] (0 = unknown)."""
+    T = typestore().types[schema.TEMPERATURE_TYPE]
+    return T(header=header(t, frame_id), temperature=float(celsius), variance=float(variance))
+
+
 def make_compressed_image(t: float, rgb: np.ndarray, fmt: str = 'jpeg', quality: int = 90,
                           frame_id: str = schema.FRAME_CAMERA):
     """sensor_msgs/CompressedImage from an RGB uint8 (H, W, 3) array."""

@@ -66,6 +66,7 @@ def run_episode(task: str, sim: VirtualExcavator, operator: ScriptedOperator, rn
             if writer is not None:
                 writer.write(schema.JOINT_STATES, bagio.make_joint_state(t, q_meas, sim.qdot))
                 writer.write(schema.VALVE_CMD, bagio.make_valve_command(t, valve))
+                writer.write(schema.OIL_TEMPERATURE, bagio.make_temperature(t, sim.oil_temperature))
                 if operator.mode == 'valve':
                     writer.write(schema.RC_VALVE_CMD, bagio.make_valve_command(t, valve))
                 else:

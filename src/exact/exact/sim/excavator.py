@@ -19,6 +19,7 @@ from exact.constants import CONTROL_PERIOD_S, NEUTRAL, VALVE_MAX, VALVE_MIN
 from exact.hydraulics import DEFAULT_PLANT, ValveModel, load_model, load_plant
 from exact.machine import kinematics
 from exact.machine.params import ExcavatorParams, load_excavator
+from exact.sim.oil import DEFAULT_FLOW, OilConfig, OilTemperatureModel
 from exact.world.worksite import (
     Observation,
     Sensors,
@@ -43,6 +44,8 @@ class SimConfig:
         seed: seed of the LiDAR range noise.
         lidar_beams: (channels, azimuth samples) overriding the sensors file (None: keep it); fewer beams make
             coarser elevation maps but faster simulation (tests, quick data).
+        oil: The hydraulic oil's heat balance (``exact.sim.oil``); the default keeps a warm machine at its 50 degC
+            thermostat, where the realistic plant's gains are exactly those of its file.
     """
 
     plant: str = DEFAULT_PLANT
@@ -53,6 +56,7 @@ class SimConfig:
     resolution: tuple[int, ...] = (480, 640)
     seed: int = 0
     lidar_beams: tuple[int, ...] | None = None
+    oil: OilConfig = OilConfig()
 
     def __post_init__(self) -> None:
         if not self.dt > 0:
@@ -85,6 +89,14 @@ def resolve_plant(plant: str | Path | ValveModel) -> ValveModel:
     return load_plant(str(plant))
 
 
+def _plant_flow(plant: ValveModel) -> tuple[float, ...]:
+    """Flow per rad/s of each joint [L/min per rad/s]: the plant's flow sharing where it has one, else the default."""
+    for e in plant.effects:
+        if type(e).type_name == 'flow_sharing':
+            return tuple(float(v) if m else d for v, m, d in zip(e.p.lpm_per_rad_s, e.mask, DEFAULT_FLOW))
+    return DEFAULT_FLOW
+
+
 @dataclass
 class StepInfo:
     """What one :meth:`VirtualExcavator.step` did."""
@@ -97,7 +109,8 @@ class StepInfo:
 
 
 class VirtualExcavator:
-    """A simulated 21.5 t excavator. State: ``q`` (true joints [rad]), ``payload`` [m^3], ``t`` [s]."""
+    """A simulated 21.5 t excavator. State: ``q`` (true joints [rad]), ``payload`` [m^3], ``t`` [s],
+    ``oil_temperature`` [degC] (fed to the plant as the signal of the same name)."""
 
     def __init__(self, config: SimConfig | None = None, plant: ValveModel | str | None = None,
                  machine: ExcavatorParams | None = None) -> None:
@@ -113,15 +126,16 @@ class VirtualExcavator:
         self.qmin = np.asarray(self.machine.joint_min, dtype=np.float64)
         self.qmax = np.asarray(self.machine.joint_max, dtype=np.float64)
         self._sensors = None
+        self.oil = OilTemperatureModel(c.oil, _plant_flow(self.plant))
         self.reset(np.asarray(self.machine.rest_pose, dtype=np.float64))
 
     # ------------------------------------------------------------------ state
     def reset(self, q0: np.ndarray | None = None, payload: float = 0.0, t0: float = 0.0,
-              reset_terrain: bool = True, seed: int | None = None) -> None:
+              reset_terrain: bool = True, seed: int | None = None, oil_temperature: float | None = None) -> None:
         """Start an episode at joints ``q0`` [rad] (clipped to the limits), time ``t0`` [s].
 
         ``seed``: restart the sensor noise (joint encoders, LiDAR range) from it, so episodes differ; None keeps
-        the configured seeds.
+        the configured seeds. ``oil_temperature``: the oil's start temperature [degC] (None: ``config.oil.start_c``).
         """
         if reset_terrain:
             self.site.reset()
@@ -129,6 +143,7 @@ class VirtualExcavator:
         self.q = kinematics.clip_to_limits(self.machine, q0)
         self.qdot = np.zeros(4)
         self.t = float(t0)
+        self.oil.reset(oil_temperature)
         self.plant.reset()
         if seed is not None:
             for e in self.plant.effects:
@@ -140,6 +155,11 @@ class VirtualExcavator:
         self.soil.reset(payload)
         self.last_valve = np.full(4, float(NEUTRAL))
         self.initial_volume = self.soil.total_volume()
+
+    @property
+    def oil_temperature(self) -> float:
+        """Hydraulic oil temperature [degC] (what the plant's oil-temperature effect sees this step)."""
+        return self.oil.temperature
 
     @property
     def payload(self) -> float:
@@ -156,11 +176,12 @@ class VirtualExcavator:
         if not np.all(np.isfinite(v)):
             raise ValueError(f'valve command must be finite, got {v.tolist()}')
         v = np.clip(v, VALVE_MIN, VALVE_MAX)
-        qdot = self.plant.step(v, self.q, self.payload)
+        qdot = self.plant.step(v, self.q, self.payload, {'oil_temperature': self.oil.temperature})
         q_new = self.q + self.config.dt * qdot
         clipped = np.clip(q_new, self.qmin, self.qmax)
         at_limit = clipped != q_new
         qdot = np.where(at_limit, (clipped - self.q) / self.config.dt, qdot)
+        self.oil.step(qdot, self.config.dt)
         self.q = clipped
         self.qdot = qdot
         soil = self.soil.step(self.q, self.config.dt)

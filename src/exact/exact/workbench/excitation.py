@@ -5,9 +5,11 @@ An operator identifying a machine moves every lever through holds and ramps of r
 range (angle dependence), returning to neutral now and then. ``excite`` does that on
 ``exact.sim.excavator.VirtualExcavator`` with any plant (a shipped plant, a model YAML, a spec such as
 ``paper_linear+delay@boom(delay_s=0.3)``) and records one bag per episode in the schema
-(``/excavator/joint_states`` with the measured positions, ``/excavator/valve_cmd``), exactly as a recording
-of the real machine would look. The operator keeps every joint clear of its limits: it knows which way each
-lever moves its joint (probed once on the plant) and turns a joint around once it is within
+(``/excavator/joint_states`` with the measured positions, ``/excavator/valve_cmd``,
+``/excavator/oil_temperature``), exactly as a recording of the real machine would look. The oil temperature
+follows the virtual excavator's heat balance (``exact.sim.oil``, ``ExcitationConfig.oil``); ``oil_start_c``
+spreads the episodes' start temperatures over a range (a session over a warm-up: the first episode coldest).
+The operator keeps every joint clear of its limits: it knows which way each lever moves its joint (probed once on the plant) and turns a joint around once it is within
 ``margin + top speed * lookahead_s`` of a limit, so no recorded motion is cut by a limit stop.
 """
 
@@ -21,6 +23,7 @@ import numpy as np
 from exact.constants import NEUTRAL, VALVE_MAX, VALVE_MIN
 from exact.data import bagio, schema
 from exact.hydraulics import FULL, ValveModel
+from exact.sim.oil import OilConfig
 
 
 @dataclass(frozen=True)
@@ -37,6 +40,9 @@ class ExcitationConfig:
         margin: Distance kept from every joint limit [rad], plus ``lookahead_s`` of top speed.
         lookahead_s: Seconds of top speed added to the margin (covers input delays) [s].
         seed: Seed of the session (levels, durations, start poses).
+        oil: The oil's heat balance of the virtual excavator (default: warm, held at the 50 degC thermostat).
+        oil_start_c: (first, last) oil temperature at the start of the episodes [degC], evenly spread in episode
+            order; None: ``oil.start_c`` for every episode.
     """
 
     episodes: int = 8
@@ -48,6 +54,8 @@ class ExcitationConfig:
     margin: float = 0.08
     lookahead_s: float = 1.0
     seed: int = 0
+    oil: OilConfig = OilConfig()
+    oil_start_c: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         if self.episodes < 1 or self.steps < 10:
@@ -133,8 +141,8 @@ def excite(plant: ValveModel | str, out_dir: str | Path, config: ExcitationConfi
     from exact.workbench.spec import parse_spec
 
     model = plant if isinstance(plant, ValveModel) else parse_spec(plant).model
-    sim = VirtualExcavator(SimConfig(plant='paper_linear', dt=model.dt, resolution=(8, 8), seed=config.seed),
-                           plant=model)
+    sim = VirtualExcavator(SimConfig(plant='paper_linear', dt=model.dt, resolution=(8, 8), seed=config.seed,
+                                     oil=config.oil), plant=model)
     dt = sim.config.dt
     sign, top = lever_directions(sim.plant)
     lo, hi = sim.qmin.copy(), sim.qmax.copy()
@@ -145,10 +153,13 @@ def excite(plant: ValveModel | str, out_dir: str | Path, config: ExcitationConfi
     out_dir.mkdir(parents=True, exist_ok=True)
     bags: list[Path] = []
     limit_steps = steps = 0
+    starts = [None] * config.episodes if config.oil_start_c is None else \
+        np.linspace(*config.oil_start_c, config.episodes).tolist()
     for ep in range(config.episodes):
         room = np.maximum(hi - lo - 2 * keep, 0.0)
         q0 = lo + keep + rng.random(4) * room
-        sim.reset(q0, t0=0.0, seed=config.seed * 1000 + ep)  # sensor noise of its own per episode
+        sim.reset(q0, t0=0.0, seed=config.seed * 1000 + ep,  # sensor noise of its own per episode
+                  oil_temperature=starts[ep])
         levers = [_Lever(rng, config, dt) for _ in range(4)]
         path = out_dir / f'{prefix}_{ep:03d}'
         t0 = 1_700_000_000.0 + 1000.0 * ep
@@ -167,6 +178,7 @@ def excite(plant: ValveModel | str, out_dir: str | Path, config: ExcitationConfi
                 valve = np.clip(np.rint(valve), VALVE_MIN, VALVE_MAX)
                 bag.write(schema.JOINT_STATES, bagio.make_joint_state(t, q_meas))
                 bag.write(schema.VALVE_CMD, bagio.make_valve_command(t, valve))
+                bag.write(schema.OIL_TEMPERATURE, bagio.make_temperature(t, sim.oil_temperature))
                 info = sim.step(valve)
                 limit_steps += int(info.at_limit.any())
                 steps += 1

@@ -12,8 +12,15 @@ publishes the new state (the first tick publishes the initial state). ``lockstep
 one step at once and publishes the new state; the initial state is published when /excavator/joint_states has
 ``wait_for_subscribers`` subscribers. Lockstep makes runs deterministic (replay equivalence tests).
 
+Frames (``publish_tf``, on by default: the simulator is the machine, so it is its own state_publisher, the same
+code ``exact_ros.tf.RobotStatePublisher``): ``/robot_description`` (URDF), ``/tf_static`` and ``/tf`` of the four
+joints with each joint state's stamp; with ``sensors: render``, ``/camera/front/camera_info`` beside the camera
+(frame ``camera_front_optical``). ``/diagnostics`` every second: steps, refused commands, timeouts, overruns.
+
 Outputs, stamped with the node clock at the step (all messages of a step share one stamp):
-/excavator/joint_states (reliable, depth 10; measured positions and velocities) and, by ``sensors``:
+/excavator/joint_states (reliable, depth 10; measured positions and velocities), /excavator/oil_temperature
+(sensor_msgs/Temperature [degC], reliable, depth 10; the virtual excavator's oil, exact.sim.oil: held at the 50 degC
+thermostat, where the realistic plant's gains are those of its file) and, by ``sensors``:
 ``render``: /camera/front/image_raw/compressed (JPEG), /lidar/points (LiDAR frame 'lidar', every ``lidar_every``
 steps) and /elevation/dig, /elevation/dump (unless ``publish_elevation`` is false: then elevation_map_cropper makes
 them from /lidar/points); ``replay``: the topics ``replay_topics`` of the recorded episode ``replay_bag``, the bag's
@@ -39,14 +46,16 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.serialization import deserialize_message
-from sensor_msgs.msg import CompressedImage, Image, JointState, PointCloud2
+from sensor_msgs.msg import CompressedImage, Image, JointState, PointCloud2, Temperature
 from std_srvs.srv import SetBool
 
 from exact.bridge import STATE_DISARMED, Heartbeat, ValveCodec, ValveFrame
 from exact.bridge.rc import SimulatedRC
 from exact.data import schema
 from exact.data.bagio import BagError
+from exact.io.images import camera_intrinsics
 from exact.io.simulated import SimMachineConfig, SimulatedMachine
+from exact.machine.frames import FRAME_CAMERA_OPTICAL, frame_tree
 from exact_msgs.msg import ValveCommand
 from exact_ros.convert import (
     compressed_image_msg,
@@ -58,7 +67,9 @@ from exact_ros.convert import (
     point_cloud_msg,
     valve_values,
 )
+from exact_ros.diagnostics import OK, WARN, Counts, Diagnostics
 from exact_ros.node_main import run_node
+from exact_ros.tf import RobotStatePublisher, camera_info_msg
 
 SOURCES = ('valve_topic', 'can', 'joint_target')
 RC_MODES = ('off', 'hold', 'on_ready')
@@ -98,6 +109,8 @@ PARAMETERS: tuple[tuple[str, object, str, bool], ...] = (
     ('can_poll_rate_hz', 200.0, 'CAN receive polling rate (0, 2000] [Hz]', False),
     ('rc_mode', 'off', "simulated remote control on the bus: 'off', 'hold' (enable held) or 'on_ready' (enable "
                        "pressed once the bridge's heartbeat is seen)", False),
+    ('publish_tf', True, '/robot_description, /tf_static and /tf of the joints (the machine is its own '
+                         'state_publisher)', False),
 )
 
 
@@ -148,6 +161,7 @@ class SimExcavator(Node):
             depth=10, reliability=ReliabilityPolicy.RELIABLE)
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self._joints_pub = self.create_publisher(JointState, schema.JOINT_STATES, reliable)
+        self._oil_pub = self.create_publisher(Temperature, schema.OIL_TEMPERATURE, reliable)
         self._pubs = {}
         c = self.machine.config
         if c.sensors == 'render':
@@ -181,6 +195,14 @@ class SimExcavator(Node):
             self.create_subscription(ValveCommand, '~/rc_levers', self._on_rc_levers, reliable)
             self.create_service(SetBool, '~/rc_enable', self._on_rc_enable)
             self.create_timer(self.rc.period_s, self._on_rc, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.state = RobotStatePublisher(self, frame_tree(self.machine.sim.machine)) if p['publish_tf'] else None
+        if c.sensors == 'render':
+            from sensor_msgs.msg import CameraInfo
+            self._info_pub = self.create_publisher(CameraInfo, schema.CAMERA_INFO, qos)
+            self._k = camera_intrinsics(*c.resolution)
+        self.overruns = 0
+        self._counts = Counts()
+        self.diagnostics = Diagnostics(self, 'simulated machine', 'sim', self._report)
         if self.lockstep:
             self._wait_timer = self.create_timer(0.02, self._publish_initial_when_matched)
         else:
@@ -278,6 +300,7 @@ class SimExcavator(Node):
         self._publish(stamp)
         spent = time.perf_counter() - t0
         if spent > self.machine.dt:
+            self.overruns += 1
             self.get_logger().warning(f'step {self.machine.step_index} took {spent:.3f} s > {self.machine.dt} s '
                                       '(lower resolution or lidar_beams)', throttle_duration_sec=5.0)
 
@@ -285,11 +308,15 @@ class SimExcavator(Node):
         """Joint state and sensor frames of the current state, all with header stamp ``stamp``."""
         m = self.machine
         t = from_time(stamp)
-        msgs = [(self._joints_pub, joint_state_msg(m.measured, t, m.sim.qdot, schema.FRAME_BASE))]
+        oil = Temperature(temperature=float(m.sim.oil_temperature))
+        oil.header.frame_id = schema.FRAME_BASE
+        msgs = [(self._joints_pub, joint_state_msg(m.measured, t, m.sim.qdot, schema.FRAME_BASE)), (self._oil_pub, oil)]
         frames = m.sensors()
         if frames.camera is not None:
             msgs.append((self._pubs[schema.CAMERA_FRONT],
                          compressed_image_msg(frames.camera, t, 'jpeg', self._p['jpeg_quality'], schema.FRAME_CAMERA)))
+            msgs.append((self._info_pub, camera_info_msg(self._k, *frames.camera.shape[:2], FRAME_CAMERA_OPTICAL,
+                                                         stamp)))
         if frames.points is not None:
             msgs.append((self._pubs[schema.LIDAR_POINTS], point_cloud_msg(frames.points, t, schema.FRAME_LIDAR)))
         for zone, topic in (('dig', schema.ELEVATION_DIG), ('dump', schema.ELEVATION_DUMP)):
@@ -300,9 +327,23 @@ class SimExcavator(Node):
         for pub, msg in msgs:
             msg.header.stamp = stamp
             pub.publish(msg)
+        if self.state is not None:
+            self.state.publish_joints(m.measured, stamp)
         if m.replay_done and not self._replay_end_logged:
             self._replay_end_logged = True
             self.get_logger().info(f'replay bag ends at step {m.step_index}: its last frames repeat from here')
+
+    def _report(self) -> tuple[bytes, str, dict]:
+        m = self.machine
+        new = {k: self._counts.delta(k, v) for k, v in (('rejected', self.rejected), ('timeouts', m.timeouts),
+                                                         ('overruns', self.overruns))}
+        bad = [f'{n} {k}' for k, n in new.items() if n]
+        values = {'steps': m.step_index, 'refused_commands': self.rejected, 'command_timeouts': m.timeouts,
+                  'step_overruns': self.overruns, 'command_source': self._p['command_source'],
+                  'sensors': m.config.sensors, 'valve_model': m.config.valve_model,
+                  'joints_rad': [round(float(v), 4) for v in m.measured]}
+        level, message = (WARN, 'in the last period: ' + ', '.join(bad)) if bad else (OK, 'stepping')
+        return level, message, values
 
     def destroy_node(self) -> None:
         if self._bus is not None:
