@@ -9,7 +9,8 @@ range (angle dependence), returning to neutral now and then. ``excite`` does tha
 ``/excavator/oil_temperature``), exactly as a recording of the real machine would look. The oil temperature
 follows the virtual excavator's heat balance (``exact.sim.oil``, ``ExcitationConfig.oil``); ``oil_start_c``
 spreads the episodes' start temperatures over a range (a session over a warm-up: the first episode coldest).
-The operator keeps every joint clear of its limits: it knows which way each lever moves its joint (probed once on the plant) and turns a joint around once it is within
+The operator keeps every joint clear of its limits: it knows which way each lever moves its joint (probed once
+on the plant) and turns a joint around once it is within
 ``margin + top speed * lookahead_s`` of a limit, so no recorded motion is cut by a limit stop.
 """
 
