@@ -10,3 +10,5 @@ camera_preprocessor:
     height: 480                       # [px] the policy config's image_height (params/policy/*.yaml)
     width: 640                        # [px] image_width
     sensor_qos: best_effort           # best_effort (qos_profile_sensor_data) | reliable
+    input_info_topic: /camera/front/camera_info  # the input camera's CameraInfo ('' = the sensors.yaml camera model)
+    output_info_topic: /camera/front/preprocessed/camera_info  # CameraInfo of the output images

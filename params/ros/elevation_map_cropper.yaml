@@ -22,3 +22,4 @@ elevation_map_cropper:
     max_pending: 5                    # LiDAR-frame clouds waiting for a newer joint state
     machine_file: ''                  # LiDAR mount; '' = params/machine/excavator_21t.yaml
     sensor_qos: best_effort           # best_effort (qos_profile_sensor_data) | reliable
+    use_tf: true                      # LiDAR pose from /tf + /tf_static when they join lidar to map (else machine_file + swing)

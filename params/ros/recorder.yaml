@@ -19,3 +19,4 @@ recorder:
     fsync: false                      # also fsync each flush (power-cut safe)
     discovery_period_s: 0.2           # [s] look for publishers of unsubscribed topics
     qos_depth: 100
+    record_tf: true                   # also record /tf and /tf_static (sensor frames resolve to base_link)

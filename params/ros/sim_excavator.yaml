@@ -25,3 +25,4 @@ sim_excavator:
     dbc_file: ''                      # '' = params/can/exact_excavator.dbc
     can_poll_rate_hz: 200.0           # [Hz] bus polling
     rc_mode: 'off'                    # simulated RC on the bus: off | hold (enable held) | on_ready (pressed when the bridge is ready)
+    publish_tf: true                  # /robot_description, /tf_static, /tf of the joints (its own state_publisher)

@@ -1,4 +1,4 @@
-"""LiDAR point clouds -> dig/dump elevation images, the LiDAR pose taken from the swing joint.
+"""LiDAR point clouds -> dig/dump elevation images, the LiDAR pose taken from TF or from the swing joint.
 
 The zones are boxes in the world frame (``params/machine/worksite.yaml``). A cloud in the world frame is cropped
 as it is. A cloud in the LiDAR frame (what the simulator and the recorded bags publish: the sensor turns with
@@ -7,6 +7,13 @@ the upper structure) is mapped to the world with ``world_T_lidar = mount_transfo
 as the simulator stamps both). A cloud newer than the last joint state waits for the next one (at most
 ``max_pending`` clouds wait); a cloud with no joint states around it within ``max_joint_gap_s`` is dropped and
 counted in ``dropped``. No tf tree is needed: the cab is level on the site, so the swing is the whole pose.
+
+With a transform buffer (``tf``, an ``exact.machine.frames.TransformBuffer`` the node fills from /tf and
+/tf_static) the pose is ``tf.lookup(world_frame, lidar_frame, stamp)`` whenever the buffer joins the two frames: a
+cloud newer than the last transform waits as above, one between transforms too far apart is dropped
+(``no_transform``). The mount of the machine file and the swing are the fallback while no transforms join them.
+A waiting cloud is posed by whichever source can first pose it (at start-up, before /tf joins the frames, that
+may be the machine file). ``poses`` counts the crops by where their pose came from ('tf', 'machine_file').
 """
 
 from __future__ import annotations
@@ -18,6 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from exact.data import schema
+from exact.machine.frames import ExtrapolationError, FramesNotConnected, TransformBuffer
 from exact.machine.kinematics import mount_transform
 from exact.machine.params import ExcavatorParams, load_excavator
 from exact.world.elevation import ElevationMapConfig, ElevationMapper, transform_points
@@ -73,13 +81,15 @@ class CropResult:
 
     stamp: float  #: the cloud's stamp [s]
     images: dict[str, np.ndarray]  #: {'dig': (H, W, 3) uint8 RGB, 'dump': ...}
-    swing: float | None  #: swing used for the LiDAR pose [rad]; None for world-frame clouds
+    swing: float | None  #: swing used for the LiDAR pose [rad]; None for world-frame clouds and TF poses
+    pose: str = 'machine_file'  #: where the LiDAR pose came from: 'tf', 'machine_file' or 'world' (no pose)
 
 
 class ElevationCropper:
     """Feed joint states (:meth:`add_swing`) and clouds (:meth:`add_cloud`); both return the finished crops."""
 
-    def __init__(self, config: CropperConfig | None = None, machine: ExcavatorParams | None = None) -> None:
+    def __init__(self, config: CropperConfig | None = None, machine: ExcavatorParams | None = None,
+                 tf: TransformBuffer | None = None) -> None:
         self.config = config if config is not None else CropperConfig()
         self.mapper = ElevationMapper({'dig': self.config.dig_zone, 'dump': self.config.dump_zone},
                                       self.config.elevation)
@@ -87,8 +97,11 @@ class ElevationCropper:
         self._t: list[float] = []
         self._swing: list[float] = []
         self._pending: deque[tuple[float, np.ndarray]] = deque()
-        #: clouds dropped, by reason ('no_joint_state', 'waited_too_long')
+        self.tf = tf
+        #: clouds dropped, by reason ('no_joint_state', 'no_transform', 'waited_too_long')
         self.dropped: Counter[str] = Counter()
+        #: crops of LiDAR-frame clouds by the source of their pose ('tf', 'machine_file')
+        self.poses: Counter[str] = Counter()
 
     @property
     def pending(self) -> int:
@@ -107,18 +120,18 @@ class ElevationCropper:
             self._swing.insert(i, float(swing))
         cut = bisect.bisect_left(self._t, self._t[-1] - self.config.history_s)
         del self._t[:cut], self._swing[:cut]
-        return self._drain()
+        return self.drain()
 
     def add_cloud(self, stamp: float, points: np.ndarray, frame_id: str) -> list[CropResult]:
         """A cloud (N, 3) [m] in ``frame_id``; returns the crops now finished (this one, unless it must wait)."""
         c = self.config
         if frame_id == c.world_frame:
-            return [CropResult(stamp, self.mapper.images(points), None)]
+            return [CropResult(stamp, self.mapper.images(points), None, 'world')]
         if frame_id != c.lidar_frame:
             raise ValueError(f'point cloud frame {frame_id!r} is neither the world frame {c.world_frame!r} nor the '
                              f'LiDAR frame {c.lidar_frame!r}')
         self._pending.append((float(stamp), np.asarray(points)))
-        out = self._drain()
+        out = self.drain()
         while len(self._pending) > c.max_pending:
             self._pending.popleft()
             self.dropped['waited_too_long'] += 1
@@ -139,18 +152,37 @@ class ElevationCropper:
         w = (stamp - self._t[i - 1]) / (self._t[i] - self._t[i - 1])
         return (1.0 - w) * self._swing[i - 1] + w * self._swing[i]
 
-    def _drain(self) -> list[CropResult]:
+    def _pose(self, stamp: float) -> tuple[np.ndarray | None, float | None, str]:
+        """(world_T_lidar or None to drop, swing, source) at ``stamp``; LookupError: wait for newer data."""
+        c = self.config
+        if self.tf is not None:
+            try:
+                return self.tf.lookup(c.world_frame, c.lidar_frame, stamp), None, 'tf'
+            except FramesNotConnected:
+                pass  # no transforms join the frames (yet): the machine file's mount and the swing
+            except ExtrapolationError as exc:
+                if exc.future:
+                    raise
+                return None, None, 'no_transform'
+        swing = self.swing_at(stamp)
+        if swing is None:
+            return None, None, 'no_joint_state'
+        return mount_transform(self.mount, swing), swing, 'machine_file'
+
+    def drain(self) -> list[CropResult]:
+        """Crops of the waiting clouds whose pose is known now (call after new transforms reach ``tf``)."""
         out = []
         while self._pending:
             stamp, points = self._pending[0]
             try:
-                swing = self.swing_at(stamp)
+                world_T_lidar, swing, source = self._pose(stamp)
             except LookupError:
                 break
             self._pending.popleft()
-            if swing is None:
-                self.dropped['no_joint_state'] += 1
+            if world_T_lidar is None:
+                self.dropped[source] += 1
                 continue
-            world = transform_points(mount_transform(self.mount, swing), points)
-            out.append(CropResult(stamp, self.mapper.images(world), swing))
+            self.poses[source] += 1
+            world = transform_points(world_T_lidar, points)
+            out.append(CropResult(stamp, self.mapper.images(world), swing, source))
         return out

@@ -47,3 +47,29 @@ class ImagePreprocess:
     def __call__(self, image: np.ndarray, name: str = 'image') -> np.ndarray:
         """:func:`preprocess_image` to this size."""
         return preprocess_image(image, self.height, self.width, name)
+
+
+def camera_intrinsics(height: int, width: int) -> np.ndarray:
+    """K (3, 3) of the simulated front camera (``params/machine/sensors.yaml``) rendered at height x width [px]
+    (optical frame: x right, y down, z forward; pixel centres at integers)."""
+    from dataclasses import replace
+
+    from exact.machine.params import load_excavator
+    from exact.world.camera import Camera
+    from exact.world.worksite import load_sensors_config
+
+    config = replace(load_sensors_config().camera, height=int(height), width=int(width))
+    return Camera(load_excavator(), config).intrinsics()
+
+
+def resized_intrinsics(k: np.ndarray, src_hw: tuple[int, int], dst_hw: tuple[int, int]) -> np.ndarray:
+    """K (3, 3) of an image of size ``src_hw`` resized to ``dst_hw`` [px] as :func:`preprocess_image` does
+    (each axis scaled about the pixel edges: u' + 0.5 = s (u + 0.5))."""
+    sy, sx = dst_hw[0] / src_hw[0], dst_hw[1] / src_hw[1]
+    k = np.asarray(k, dtype=np.float64)
+    if k.shape != (3, 3) or not np.all(np.isfinite(k)) or min(*src_hw, *dst_hw) < 1:
+        raise ValueError(f'need a finite (3, 3) K and positive sizes, got K {k.shape}, {src_hw} -> {dst_hw}')
+    out = k.copy()
+    out[0, 0], out[0, 1], out[0, 2] = k[0, 0] * sx, k[0, 1] * sx, (k[0, 2] + 0.5) * sx - 0.5
+    out[1, 1], out[1, 2] = k[1, 1] * sy, (k[1, 2] + 0.5) * sy - 0.5
+    return out

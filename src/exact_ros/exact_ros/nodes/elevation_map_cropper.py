@@ -8,10 +8,12 @@ QoS (``sensor_qos``). The images are what the policy reads for its dig/dump stre
 
 Frames: a cloud whose frame id is ``world_frame`` ('map') is cropped as it is; one in ``lidar_frame`` ('lidar',
 what sim_excavator and the recorded bags publish, the sensor turning with the cab) is moved to the world with the
-LiDAR mount of ``machine_file`` and the swing joint at the cloud's stamp, interpolated between joint states (see
-exact.io.cropper; no tf tree needed). A cloud in another frame, or without joint states around its stamp, is
-counted and logged, never silently dropped. Zones and map settings default to params/machine/worksite.yaml and
-sensors.yaml.
+transform ``world_frame <- lidar_frame`` at the cloud's stamp from ``/tf`` and ``/tf_static`` (``use_tf``; what
+sim_excavator or state_publisher publish), or, while no transforms join the two frames, with the LiDAR mount of
+``machine_file`` and the swing joint interpolated between joint states (see exact.io.cropper). A cloud in another
+frame, or without transforms / joint states around its stamp, is counted and logged, never silently dropped.
+``/diagnostics`` every second: clouds cropped (by pose source), refused, dropped. Zones and map settings default to
+params/machine/worksite.yaml and sensors.yaml.
 """
 
 from __future__ import annotations
@@ -22,15 +24,19 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import Image, JointState, PointCloud2
+from tf2_msgs.msg import TFMessage
 
 from exact.data import schema
 from exact.io.cropper import CropperConfig, CropResult, ElevationCropper
+from exact.machine.frames import TransformBuffer
 from exact.machine.params import load_excavator
 from exact.world.elevation import ElevationMapConfig
 from exact.world.worksite import load_sensors_config, load_worksite_config
 from exact.world.zones import ZoneBox
 from exact_ros.convert import image_msg, joint_positions, point_cloud_array, stamp_seconds
+from exact_ros.diagnostics import OK, WARN, Counts, Diagnostics
 from exact_ros.node_main import run_node
+from exact_ros.tf import LATCHED_QOS, TF_QOS, add_to_buffer
 
 QOS_NAMES = ('best_effort', 'reliable')
 _E = load_sensors_config().elevation
@@ -65,6 +71,8 @@ PARAMETERS: tuple[tuple[str, object, str], ...] = (
     ('max_pending', _C.max_pending, 'LiDAR-frame clouds that may wait for a newer joint state'),
     ('machine_file', '', "excavator parameters with the LiDAR mount; '' = params/machine/excavator_21t.yaml"),
     ('sensor_qos', 'best_effort', "'best_effort' (qos_profile_sensor_data) or 'reliable' (depth 10), in and out"),
+    ('use_tf', True, 'LiDAR pose from /tf and /tf_static when they join lidar_frame to world_frame (else the '
+                     'machine_file mount and the swing)'),
 )
 
 
@@ -102,7 +110,8 @@ class ElevationMapCropper(Node):
         p = {name: self.get_parameter(name).value for name, *_ in PARAMETERS}
         config = check_parameters(p)
         machine = load_excavator(p['machine_file'] or None)
-        self.cropper = ElevationCropper(config, machine)
+        tf = TransformBuffer(max_gap_s=config.max_joint_gap_s) if p['use_tf'] else None
+        self.cropper = ElevationCropper(config, machine, tf)
         qos = qos_profile_sensor_data if p['sensor_qos'] == 'best_effort' else QoSProfile(
             depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.published = self.rejected = 0
@@ -112,6 +121,12 @@ class ElevationMapCropper(Node):
                       'dump': self.create_publisher(Image, schema.ELEVATION_DUMP, qos)}
         self.create_subscription(PointCloud2, schema.LIDAR_POINTS, self._on_cloud, qos)
         self.create_subscription(JointState, schema.JOINT_STATES, self._on_joints, qos)
+        self.tf_refused = 0
+        if tf is not None:
+            self.create_subscription(TFMessage, schema.TF, lambda m: self._on_tf(m, False), TF_QOS)
+            self.create_subscription(TFMessage, schema.TF_STATIC, lambda m: self._on_tf(m, True), LATCHED_QOS)
+        self._counts = Counts()
+        self.diagnostics = Diagnostics(self, 'elevation maps', 'lidar', self._report)
         e = config.elevation
         self.get_logger().info(f'{schema.LIDAR_POINTS} -> {schema.ELEVATION_DIG}, {schema.ELEVATION_DUMP} '
                                f'{e.image_height}x{e.image_width}, cells {e.resolution} m; frames '
@@ -123,6 +138,26 @@ class ElevationMapCropper(Node):
             self._publish(self.cropper.add_swing(stamp_seconds(msg), swing))
         except ValueError as exc:
             self.get_logger().warning(f'joint state refused: {exc}', throttle_duration_sec=1.0)
+
+    def _on_tf(self, msg: TFMessage, static: bool) -> None:
+        refused = add_to_buffer(self.cropper.tf, msg, static)
+        if refused:
+            self.tf_refused += refused
+            self.get_logger().warning(f'{refused} transforms refused ({self.tf_refused} so far)',
+                                      throttle_duration_sec=1.0)
+        self._publish(self.cropper.drain())
+
+    def _report(self) -> tuple[bytes, str, dict]:
+        c = self.cropper
+        dropped = sum(c.dropped.values())
+        new = {k: self._counts.delta(k, v) for k, v in (('published', self.published), ('refused', self.rejected),
+                                                         ('dropped', dropped))}
+        values = {'clouds_cropped': self.published, 'clouds_refused': self.rejected, 'pending': c.pending,
+                  **{f'pose_{k}': v for k, v in c.poses.items()}, **{f'dropped_{k}': v for k, v in c.dropped.items()},
+                  'transforms_refused': self.tf_refused}
+        if new['refused'] or new['dropped']:
+            return WARN, f"in the last period: {new['refused']} refused, {new['dropped']} dropped clouds", values
+        return OK, f"{new['published']} clouds cropped in the last period", values
 
     def _on_cloud(self, msg: PointCloud2) -> None:
         try:

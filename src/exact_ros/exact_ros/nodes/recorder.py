@@ -3,7 +3,10 @@
 Each topic of ``topics`` (default: every topic of ``exact.data.schema.TOPICS``; others as ``/topic=pkg/msg/Type``)
 is subscribed once a publisher of it appears (checked every ``discovery_period_s``), with the publishers' QoS:
 reliable if all of them are reliable, else best effort (a reliable subscription would not hear a best-effort
-publisher; the subscription is downgraded if such a publisher joins later). Messages are written as received,
+publisher; the subscription is downgraded if such a publisher joins later), and transient local if all of them
+are (``/tf_static``: its one message, sent before the recorder started, still arrives). With ``record_tf``
+(default) ``/tf`` and ``/tf_static`` are recorded too, so the sensor frames (``lidar``, ``camera_front``) of a bag
+resolve to ``base_link`` and ``map``. Messages are written as received,
 serialised bytes untouched (``StreamingBagWriter.write_raw``), log time = receive time on the node clock, header
 stamps as sent: a normal schema bag (rosbag2 format 9, MCAP) that ``exact train`` and ``bagio.load_episode`` read
 as it is. Topics that never had a publisher are absent from the bag.
@@ -40,6 +43,7 @@ PARAMETERS: tuple[tuple[str, object, str], ...] = (
     ('fsync', False, 'also fsync at each flush (survives a power cut, costs disk latency)'),
     ('discovery_period_s', 0.2, 'how often topics without a subscription look for publishers (0, 5] [s]'),
     ('qos_depth', 100, 'history depth of the subscriptions'),
+    ('record_tf', True, 'also record /tf and /tf_static (tf2_msgs/TFMessage)'),
 )
 
 
@@ -78,7 +82,7 @@ class Recorder(Node):
         for name, default, text in PARAMETERS:
             self.declare_parameter(name, default, ParameterDescriptor(description=text, read_only=True))
         p = {name: self.get_parameter(name).value for name, *_ in PARAMETERS}
-        self.topics = check_parameters(p)
+        self.topics = {**check_parameters(p), **(schema.TF_TOPICS if p['record_tf'] else {})}
         self._depth = int(p['qos_depth'])
         self.writer: StreamingBagWriter | None = StreamingBagWriter(p['output'], overwrite=bool(p['overwrite']),
                                                                     fsync=bool(p['fsync']))
@@ -109,7 +113,9 @@ class Recorder(Node):
                     continue
                 self.destroy_subscription(current[0])
                 self.get_logger().warning(f'{topic}: a best-effort publisher joined: subscription now best effort')
-            qos = QoSProfile(depth=self._depth, durability=DurabilityPolicy.VOLATILE,
+            latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
+            qos = QoSProfile(depth=self._depth,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
                              reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT)
             sub = self.create_subscription(message_class(msgtype), topic, self._writer_of(topic, msgtype), qos,
                                            raw=True)
