@@ -6,16 +6,26 @@ declarations; this test compares them value by value (and type by type: a ROS pa
 declaration, so ``1`` for a double is an error at launch), so a default changed in the code without its file (or
 the reverse) fails here. The few values a file deliberately sets otherwise are listed in ``INTENDED``, each with
 the reason; the test also fails when such a listed value no longer holds, so the list cannot go stale.
+
+The last test starts every node as its own process with its own file (``--params-file params/ros/<node>.yaml``, what
+each file's header says to run) and reads back over the ROS graph (``~/get_parameters``) the value every listed
+parameter holds in the running node.
 """
 
 from __future__ import annotations
 
 import importlib
+import signal
+import subprocess
 
 import pytest
 import yaml
+from rcl_interfaces.srv import GetParameters
+from rclpy.parameter import parameter_value_to_python
+from test_e2e import tiny_checkpoint
 
-from rosutil import ROOT
+from exact.resources import params_dir
+from rosutil import ROOT, RosContext, start_node
 
 PARAMS = ROOT / 'params' / 'ros'
 FILES = sorted(p.stem for p in PARAMS.glob('*.yaml'))
@@ -76,3 +86,61 @@ def test_intended_differences_name_real_files_and_parameters():
 def test_the_comparison_sees_a_changed_value_and_a_changed_type():
     assert _same([1.0, 2], [1.0, 2]) and _same([], [])
     assert not _same(1, 1.0) and not _same(True, 1) and not _same([0.0, 1.0], [0.0, 1]) and not _same('1', 1)
+
+
+def _required(node: str, tmp_path) -> dict[str, object]:
+    """What a node needs beyond its file to come up and stay up here: its required inputs, the virtual bus."""
+    return {
+        'act_policy': {'checkpoint': str(tiny_checkpoint(tmp_path / 'tiny.pt'))},
+        'bag_player': {'bag': str(ROOT / 'bags' / 'reach'), 'wait_for_subscribers': 1, 'wait_timeout_s': 600.0},
+        'can_bridge': {'can_interface': 'virtual'},  # the file's socketcan is the machine's bus (INTENDED)
+        'recorder': {'output': str(tmp_path / 'recorded')},
+    }.get(node, {})
+
+
+def _get_parameters(ros: RosContext, node: str, proc: subprocess.Popen, names: list[str]) -> dict[str, object]:
+    """The values ``names`` hold in the running ``node`` (its ~/get_parameters service); fails if it exits."""
+    client = ros.node(f'probe_{node}').create_client(GetParameters, f'/{node}/get_parameters')
+    ros.spin_until(lambda: client.service_is_ready() or proc.poll() is not None, 120, f'/{node}/get_parameters')
+    future = client.call_async(GetParameters.Request(names=names))
+    ros.spin_until(lambda: future.done() or proc.poll() is not None, 60, f'/{node}/get_parameters answer')
+    if proc.poll() is not None:
+        raise AssertionError(f'{node} exited with {proc.returncode}:\n{proc.communicate()[0][-3000:]}')
+    return dict(zip(names, (parameter_value_to_python(v) for v in future.result().values)))
+
+
+def _stop(procs: dict[str, subprocess.Popen]) -> dict[str, str]:
+    out = {}
+    for proc in procs.values():
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+    for node, proc in procs.items():
+        try:
+            out[node] = proc.communicate(timeout=30)[0]
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            out[node] = proc.communicate()[0]
+    return out
+
+
+def test_every_node_starts_with_its_own_params_file_and_holds_its_values(tmp_path):
+    assert params_dir() / 'ros' == PARAMS
+    procs, wrong = {}, {}
+    try:
+        for node in FILES:
+            extra = [a for k, v in _required(node, tmp_path).items() for a in ('-p', f'{k}:={v}')]
+            procs[node] = start_node('exact_ros', node, '--params-file', str(PARAMS / f'{node}.yaml'), *extra)
+        with RosContext() as ros:
+            for node in FILES:
+                listed = {**_file(node), **_required(node, tmp_path)}
+                held = _get_parameters(ros, node, procs[node], list(listed))
+                for name, value in listed.items():
+                    # rcl's YAML parser cannot type an empty list: the node gets it NOT_SET (None) and reads
+                    # it as its declared [] default
+                    if not (_same(held[name], value) or (value == [] and held[name] is None)):
+                        wrong[f'{node}.{name}'] = f'{held[name]!r} held, {value!r} in the file'
+    finally:
+        logs = _stop(procs)
+    assert not wrong, wrong
+    for node in FILES:
+        assert 'Traceback' not in logs[node], f'{node}:\n{logs[node][-3000:]}'

@@ -1,20 +1,23 @@
 """Bring up a graph of ExACT nodes as processes, without ROS 2 launch (not installable from PyPI).
 
-A graph is a YAML file (``params/graphs/*.yaml``)::
+A graph is a YAML file (``params/graphs/*.yaml``; the one definition of a graph: ``exact_ros.demo``, the tests and
+``launch/reach_sim.launch.py`` all read it)::
 
     processes:
       - name: policy                      # a label for the logs
-        executable: act_policy            # console script of exact_ros (install/exact_ros/lib/exact_ros/...)
-        params: [params/ros/act_policy.yaml]
+        executable: act_policy            # console script of exact_ros (lib/exact_ros/ of its install)
+        params: [ros/act_policy.yaml]     # relative: in the params/ folder (exact.resources), else absolute
         args: {checkpoint: runs/reach/best.pt}    # -p name:=value overrides
       - name: machine                     # several nodes in one process (shared virtual CAN bus)
         nodes: [exact_ros.nodes.sim_excavator:SimExcavator, exact_ros.nodes.can_bridge:CanBridge]
-        params: [params/ros/sim_excavator.yaml, params/ros/can_bridge.yaml]
+        params: [ros/sim_excavator.yaml, ros/can_bridge.yaml]
         args: {sim_excavator: {command_source: can, rc_mode: on_ready}}
 
 :class:`Graph` starts every process with the environment of the workspace (DDS on loopback only, the domain
 given), prefixes and collects their output, and stops them all (SIGINT, then SIGTERM, then SIGKILL) when one dies
-or on exit. The same graph exists as a ROS 2 launch file in ``launch/`` for machines that have ``ros2 launch``.
+or on exit. Executables and params are found through the ament index and :mod:`exact.resources`, so a graph runs
+from the checkout and from a plain install alike. :meth:`ProcessSpec.launch_node` gives the same process as the
+arguments of a ROS 2 launch ``Node`` (what the launch file does with the graph).
 """
 
 from __future__ import annotations
@@ -31,6 +34,11 @@ from pathlib import Path
 
 import yaml
 
+from exact.resources import params_dir
+
+#: The package whose console scripts the graphs start.
+PACKAGE = 'exact_ros'
+
 
 def find_root() -> Path:
     """The repository root (holds params/): EXACT_ROOT, else found from this file or the working directory."""
@@ -41,6 +49,31 @@ def find_root() -> Path:
             if (p / 'params' / 'ros').is_dir() and (p / 'install').is_dir():
                 return p
     raise FileNotFoundError('repository root with params/ros and install/ not found: set EXACT_ROOT')
+
+
+def executable_path(name: str) -> Path:
+    """``lib/exact_ros/NAME`` of the exact_ros install found in the ament index (what ``ros2 run`` starts)."""
+    from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+
+    try:
+        path = Path(get_package_prefix(PACKAGE)) / 'lib' / PACKAGE / name
+    except PackageNotFoundError as exc:
+        raise FileNotFoundError(f'{PACKAGE} is not in the ament index (AMENT_PREFIX_PATH): source its install '
+                                f'(tools/env.sh) or build it (tools/bootstrap.sh)') from exc
+    if not path.exists():
+        raise FileNotFoundError(f'{path}: no executable {name!r} in the {PACKAGE} install')
+    return path
+
+
+def graph_path(graph: str | Path) -> Path:
+    """A graph file: a name (``reach_sim``) in ``params/graphs/``, or a path to a YAML file."""
+    path = Path(graph)
+    if path.suffix not in ('.yaml', '.yml'):
+        path = params_dir() / 'graphs' / f'{graph}.yaml'
+    if not path.is_file():
+        known = sorted(f.stem for f in (params_dir() / 'graphs').glob('*.yaml'))
+        raise FileNotFoundError(f'graph {graph}: {path} not found (shipped graphs: {known})')
+    return path
 
 
 def _param_args(args: dict, node: str | None = None) -> list[str]:
@@ -56,6 +89,8 @@ def _param_args(args: dict, node: str | None = None) -> list[str]:
 
 @dataclass
 class ProcessSpec:
+    """One process of a graph: an exact_ros executable, or a ``container`` of ``nodes``, with its parameters."""
+
     name: str
     executable: str | None = None
     nodes: list[str] = field(default_factory=list)
@@ -63,37 +98,58 @@ class ProcessSpec:
     args: dict = field(default_factory=dict)
     remap: dict = field(default_factory=dict)
 
-    def command(self, root: Path) -> list[str]:
-        lib = root / 'install' / 'exact_ros' / 'lib' / 'exact_ros'
+    @property
+    def program(self) -> str:
+        """The console script: ``container`` for a process of several nodes."""
         if self.nodes:
-            cmd = [str(lib / 'container')]
-            for n in self.nodes:
-                cmd += ['--node', n]
-        elif self.executable:
-            cmd = [str(lib / self.executable)]
-        else:
+            return 'container'
+        if not self.executable:
             raise ValueError(f'process {self.name}: give executable or nodes')
-        ros = ['--ros-args']
+        return self.executable
+
+    def program_args(self) -> list[str]:
+        """The arguments before ``--ros-args`` (the container's ``--node`` list)."""
+        return [a for n in self.nodes for a in ('--node', n)]
+
+    def ros_arguments(self) -> list[str]:
+        """The ROS arguments: params files (checked to exist), ``-p`` overrides, ``-r`` remappings."""
+        ros = []
         for p in self.params:
-            path = Path(p) if Path(p).is_absolute() else root / p
+            path = Path(p)
             if not path.is_file():
                 raise FileNotFoundError(f'process {self.name}: params file {path} not found')
             ros += ['--params-file', str(path)]
         ros += _param_args(self.args)
         for a, b in self.remap.items():
             ros += ['-r', f'{a}:={b}']
-        return cmd + ros
+        return ros
+
+    def command(self) -> list[str]:
+        """The command line of the process."""
+        return [str(executable_path(self.program)), *self.program_args(), '--ros-args', *self.ros_arguments()]
+
+    def launch_node(self) -> dict:
+        """Keyword arguments of ``launch_ros.actions.Node`` for the same process (no ``name``: in a container
+        it would rename every node)."""
+        return {'package': PACKAGE, 'executable': self.program, 'arguments': self.program_args(),
+                'ros_arguments': self.ros_arguments(), 'output': 'screen'}
 
 
-def load_graph(path: str | Path, overrides: dict | None = None) -> list[ProcessSpec]:
-    """Process specs of a graph file; ``overrides``: process name -> args merged into its ``args``."""
-    data = yaml.safe_load(Path(path).read_text()) or {}
+def load_graph(path: str | Path, overrides: dict | None = None, params: str | Path | None = None) \
+        -> list[ProcessSpec]:
+    """Process specs of a graph file (or a name, see :func:`graph_path`); ``overrides``: process name -> args
+    merged into its ``args``; ``params``: the folder relative params files are in (default
+    :func:`exact.resources.params_dir`)."""
+    path = graph_path(path)
+    data = yaml.safe_load(path.read_text()) or {}
+    base = Path(params) if params is not None else params_dir()
     specs = []
-    for i, d in enumerate(data.get('processes', [])):
+    for i, d in enumerate(data.get('processes') or []):
         try:
             spec = ProcessSpec(**d)
         except TypeError as exc:
             raise ValueError(f'{path}: processes[{i}]: {exc}') from exc
+        spec.params = [str(p if Path(p).is_absolute() else base / p) for p in spec.params]
         for k, v in (overrides or {}).get(spec.name, {}).items():
             if isinstance(v, dict):
                 spec.args.setdefault(k, {}).update(v)
@@ -111,7 +167,7 @@ class Graph:
     def __init__(self, specs: list[ProcessSpec], domain_id: int | None = None, root: Path | None = None,
                  echo: bool = True, log_dir: Path | None = None) -> None:
         self.specs = specs
-        self.root = root or find_root()
+        self.root = root or Path.cwd()  # the processes' working directory
         self.env = os.environ.copy()
         self.env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'  # DDS never leaves this machine
         if domain_id is not None:
@@ -126,7 +182,7 @@ class Graph:
 
     def start(self) -> Graph:
         for spec in self.specs:
-            cmd = spec.command(self.root)
+            cmd = spec.command()
             proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=self.env,
                                     cwd=self.root, start_new_session=True)
             self.procs[spec.name] = proc

@@ -57,7 +57,7 @@ def check_parameters(p: dict) -> Playback:
         raise ValueError(f"parameter timing: {p['timing']!r} is not one of {list(TIMINGS)}")
     if p['wait_for_subscribers'] < 0 or not p['wait_timeout_s'] > 0 or p['qos_depth'] < 1:
         raise ValueError('parameters: need wait_for_subscribers >= 0, wait_timeout_s > 0 [s] and qos_depth >= 1')
-    topics = list(p['topics'])
+    topics = list(p['topics'] or ())  # a params file's `topics: []` arrives untyped (NOT_SET: None)
     if not all(isinstance(t, str) and t for t in topics):
         raise ValueError(f'parameter topics: {topics!r} must be a list of topic names')
     return Playback(Path(p['bag']), topics, p['timing'])
