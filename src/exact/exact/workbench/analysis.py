@@ -10,9 +10,10 @@ over all segments. For each joint it is tested against:
   per direction): direction asymmetry.
 - ``angle:<joint>``: each joint's angle, as a gain per angle bin: joint-angle geometry (own angle) or a
   dependence on another joint's pose.
-- ``payload``: the payload, as a gain (only when the bags carry it).
 - ``others``: the other joints' commands, sum of |d_k| / 8190 over k != j, as a gain: flow sharing.
-- ``time``: the session time, as a gain: drift (warm-up, wear).
+- every measured signal of the data by its name (``SegmentSet.signals``), as a gain: ``payload`` (when the bags
+  carry it), ``oil_temperature`` and any ``--signal`` (pressures, engine speed), and ``time``, the time since the
+  start of the recording: drift (warm-up, wear).
 
 A test bins the variable into up to 10 quantile bins and fits a mean (additive) or a gain (per-bin
 regression of e on the modelled velocity, beyond one common gain) per bin; ``r2`` is the share of the
@@ -76,7 +77,8 @@ class ResidualTest:
     """One dependence test of a joint's residual.
 
     Attributes:
-        key: 'command', 'direction', 'angle:<joint>', 'payload', 'others', 'time'.
+        key: 'command', 'direction', 'angle:<joint>', 'others', or a signal's name ('payload', 'time',
+            'oil_temperature', ...).
         label: Readable variable name.
         kind: 'additive' (mean residual per bin [rad/s]) or 'gain' (measured / model velocity per bin [-]).
         r2: Share of the residual power explained by the bins.
@@ -86,6 +88,7 @@ class ResidualTest:
         values: Per bin the mean residual (additive) or the gain (gain).
         counts: Samples per bin.
         unit: Unit of the variable.
+        span: (smallest, largest) value of the variable [its unit].
     """
 
     key: str
@@ -98,10 +101,12 @@ class ResidualTest:
     values: np.ndarray
     counts: np.ndarray
     unit: str = ''
+    span: tuple[float, float] = (0.0, 0.0)
 
     def to_dict(self) -> dict:
         return {'variable': self.key, 'label': self.label, 'kind': self.kind, 'r2': float(self.r2),
                 'p': float(self.p), 'significant': bool(self.significant), 'unit': self.unit,
+                'range': [float(self.span[0]), float(self.span[1])],
                 'bins': {'centers': self.centers.tolist(), 'values': self.values.tolist(),
                          'counts': self.counts.astype(int).tolist()}}
 
@@ -194,7 +199,8 @@ def binned_test(key: str, label: str, kind: str, x: np.ndarray, e: np.ndarray, v
                 cfg: AnalysisConfig, unit: str = '') -> ResidualTest:
     """Dependence of residual ``e`` on variable ``x``: additive means or gains (on model velocity ``v``)."""
     n = len(e)
-    empty = ResidualTest(key, label, kind, 0.0, 1.0, False, np.zeros(0), np.zeros(0), np.zeros(0), unit)
+    span = (float(x.min()), float(x.max())) if n else (0.0, 0.0)
+    empty = ResidualTest(key, label, kind, 0.0, 1.0, False, np.zeros(0), np.zeros(0), np.zeros(0), unit, span)
     if n < 2 * cfg.min_per_bin or np.ptp(x) == 0:
         return empty
     idx, nb = _bins(x, cfg.bins, cfg.min_per_bin)
@@ -227,7 +233,8 @@ def binned_test(key: str, label: str, kind: str, x: np.ndarray, e: np.ndarray, v
     f = ((rss0 - rss1) / df1) / (rss1 / df2)
     p = float(stats.f.sf(f, df1, df2)) if f > 0 else 1.0
     r2 = max(0.0, (rss0 - rss1) / power)
-    return ResidualTest(key, label, kind, r2, p, p < cfg.p_max and r2 >= cfg.r2_min, centers, values, counts, unit)
+    return ResidualTest(key, label, kind, r2, p, p < cfg.p_max and r2 >= cfg.r2_min, centers, values, counts, unit,
+                        span)
 
 
 def correlations(e: np.ndarray, u: np.ndarray, ok: np.ndarray, starts: np.ndarray, lags: int,
@@ -280,11 +287,10 @@ def analyse(model: ValveModel, data: SegmentSet, cfg: AnalysisConfig = AnalysisC
         for k in range(4):
             tests.append(binned_test(f'angle:{JOINT_NAMES[k]}', f'{JOINT_NAMES[k]} angle', 'gain', data.q[ok, k], e, v,
                                      cfg, 'rad'))
-        if data.payload is not None:
-            tests.append(binned_test('payload', 'payload', 'gain', data.payload[ok], e, v, cfg, 'payload unit'))
         others = np.sum(np.abs(np.delete(d[ok], j, axis=1)), axis=1) / FULL
         tests.append(binned_test('others', 'other joints\' commands', 'gain', others, e, v, cfg, 'full deflections'))
-        tests.append(binned_test('time', 'time', 'gain', data.t[ok], e, v, cfg, 's'))
+        for name in sorted(data.signals, key=lambda n: (n == 'time', n != 'payload', n)):
+            tests.append(binned_test(name, name, 'gain', data.signals[name][ok], e, v, cfg, data.units.get(name, '')))
         xc, ac = correlations(resid[:, j], d[:, j], ok, data.starts, cfg.lags, cfg)
         full_e = np.where(ok, resid[:, j], np.nan)
         out.append(JointResidual(JOINT_NAMES[j], float(np.sqrt(np.mean(e ** 2))) if len(e) else 0.0, int(ok.sum()),

@@ -14,7 +14,9 @@ with optional class attributes (all optional, nothing in the workbench changes):
         fit_joints = ('boom', 'stick', 'bucket')               # joints it may act on (default: all)
 
 Without ``fit_starts`` the grid is the default value plus, for parameters with finite bounds, points at
-20, 50 and 80 % of the range. Discrete parameters (delays) are always swept over their whole grid.
+20, 50 and 80 % of the range. Discrete and swept parameters (a delay) are always swept over their whole grid
+of control steps (a swept one is then refined continuously). An effect reading measured signals
+(``inputs = ('oil_temperature',)``) is a candidate only on data that carry them.
 
 Identifiability rules of the built-ins (why some parameters are held fixed):
 
@@ -55,10 +57,12 @@ class Context:
     Attributes:
         speed: Per joint the 99th percentile of the measured |velocity| (4,) [rad/s].
         has_payload: Whether the data carry a payload.
+        signals: The measured signals the data carry.
     """
 
     speed: np.ndarray
     has_payload: bool = False
+    signals: tuple[str, ...] = ('time',)
 
 
 @dataclass(frozen=True)
@@ -103,14 +107,20 @@ class Candidate:
         return self.name.replace('_', ' ')
 
     @property
+    def inputs(self) -> tuple[str, ...]:
+        """Measured signals the effect reads (``Effect.inputs``; payload when ``needs_payload``)."""
+        extra = ('payload',) if self.needs_payload and 'payload' not in self.cls.inputs else ()
+        return tuple(self.cls.inputs) + extra
+
+    @property
     def continuous(self) -> list[str]:
-        """Per-joint and global parameters that are fitted continuously (not fixed, not discrete)."""
-        return [p.name for p in self.cls.params if not p.discrete and p.name not in self.fixed]
+        """Per-joint and global parameters started from the grid (not fixed, not discrete, not swept)."""
+        return [p.name for p in self.cls.params if not (p.discrete or p.sweep) and p.name not in self.fixed]
 
     @property
     def discrete(self) -> list[str]:
-        """Discrete parameters (swept over their grid)."""
-        return [p.name for p in self.cls.params if p.discrete and p.name not in self.fixed]
+        """Discrete and swept parameters (swept over their grid of control steps; a swept one then refined)."""
+        return [p.name for p in self.cls.params if (p.discrete or p.sweep) and p.name not in self.fixed]
 
     def grid(self, ctx: Context) -> Grid:
         """Start points for the continuous parameters (always including the parameters' defaults)."""
@@ -137,7 +147,7 @@ def _flow(ctx: Context) -> Grid:
 def generic_grid(cls: type[Effect]) -> Grid:
     """Start grid of a user effect: ``fit_starts`` if it has one, else default + 20/50/80 % of bounded ranges."""
     starts = getattr(cls, 'fit_starts', None)
-    params = [p for p in cls.params if not p.discrete]
+    params = [p for p in cls.params if not (p.discrete or p.sweep)]
     defaults = {p.name: 0.0 if p.default is None else float(p.default) for p in params}
     defaults = {k: min(max(v, p.lower), p.upper) for (k, v), p in zip(defaults.items(), params)}
     if starts:
@@ -166,6 +176,7 @@ BUILTIN: dict[str, dict[str, Any]] = {
     'saturation': {'starts': _saturation, 'options': {'shape': 'hard'}},
     'asymmetry': {'starts': _const('gain_pos', (1.0,)), 'fixed': ('gain_neg',)},
     'payload': {'starts': lambda ctx: [{'k_pos': np.zeros(4), 'k_neg': np.zeros(4)}], 'needs_payload': True},
+    'oil_temperature': {'starts': _const('n', (0.0, 0.3))},
     'geometry': {'starts': lambda ctx: [{'c1': np.zeros(4), 's1': np.zeros(4)}], 'fixed': ('c2', 's2'),
                  'joints': ('boom', 'stick', 'bucket')},
     'flow_sharing': {'starts': _flow, 'fixed': ('pump_lpm',), 'coupled': True},
@@ -187,9 +198,22 @@ def candidate_for(cls: type[Effect], plugin: str | None = None, plugin_file: Pat
                      bool(getattr(cls, 'fit_needs_payload', False)))
 
 
-def registered_candidates(has_payload: bool = True) -> tuple[list[Candidate], dict[str, str]]:
-    """Every registered effect type that can be fitted from valve commands and joints, and the skipped ones
-    with the reason."""
+def missing_inputs(cand: Candidate, signals: Sequence[str]) -> str | None:
+    """Why ``cand`` is not diagnosable on data carrying ``signals`` (None: it is)."""
+    missing = [n for n in cand.inputs if n not in signals]
+    if not missing:
+        return None
+    if missing == ['payload']:
+        return 'not diagnosable: the bags carry no payload measure (give --payload-topic)'
+    return (f'not diagnosable: the bags carry no {", ".join(missing)} signal (give --signal '
+            f'{missing[0]}=TOPIC[:FIELD])')
+
+
+def registered_candidates(signals: bool | Sequence[str] = True) -> tuple[list[Candidate], dict[str, str]]:
+    """Every registered effect type that can be fitted from valve commands, joints and the measured
+    ``signals`` the data carry (True: any; False: only time), and the skipped ones with the reason."""
+    if isinstance(signals, bool):
+        signals = [n for e in EFFECTS.values() for n in e.inputs] + ['payload', 'time'] if signals else ['time']
     out, skipped = [], {}
     for name in sorted(EFFECTS):
         cls = EFFECTS[name]
@@ -200,8 +224,9 @@ def registered_candidates(has_payload: bool = True) -> tuple[list[Candidate], di
             skipped[name] = 'measurement effect: does not change the motion'
             continue
         cand = candidate_for(cls)
-        if cand.needs_payload and not has_payload:
-            skipped[name] = 'not diagnosable: the bags carry no payload measure (give --payload-topic)'
+        why = missing_inputs(cand, signals)
+        if why:
+            skipped[name] = why
             continue
         out.append(cand)
     order = {n: i for i, n in enumerate(BUILTIN)}

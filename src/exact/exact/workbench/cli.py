@@ -6,7 +6,8 @@
     exact model report BAGS... --model linear --model fitted.yaml -o report.html
     exact model excite OUT --plant 'paper_linear+delay@boom(delay_s=0.3)'   # record a sysid session
 
-BAGS are bags or directories of bags holding /excavator/valve_cmd and /excavator/joint_states. A --model is
+BAGS are bags or directories of bags holding /excavator/valve_cmd and /excavator/joint_states; ``--signal
+oil_temperature=/excavator/oil_temperature:temperature`` adds a measured signal (any numeric field). A --model is
 a spec ('linear+dead_zone@boom', fitted on the fit episodes) or a plant / model YAML (used as it is; see
 ``exact.workbench.spec``). ``--json`` prints a machine-readable result instead of text. Warnings about
 dropped data go to stderr. Exit status: 0 ok, 2 bad input (named in the message).
@@ -39,6 +40,11 @@ def _data_args(p: argparse.ArgumentParser) -> None:
     p.add_argument('--max-gap', type=float, default=0.25, help='gap that splits a recording [s] (default 0.25)')
     p.add_argument('--payload-topic', default=None,
                    help='topic with the payload (std_msgs Float64/Float32); without it payload is not diagnosable')
+    p.add_argument('--signal', action='append', default=[], metavar='NAME=TOPIC[:FIELD]',
+                   help='a measured signal effects may use and diagnose tests, e.g. '
+                        "'oil_temperature=/excavator/oil_temperature:temperature' (field default by type: "
+                        'Temperature temperature, FluidPressure fluid_pressure, Float64 data); repeatable; '
+                        'time since the start of each recording is always a signal')
     p.add_argument('--no-limits', action='store_true',
                    help='no joint limits in free runs (default: the machine file params/machine/excavator_21t.yaml)')
     p.add_argument('--skip-bad', action='store_true', help='skip unusable bags with a warning instead of failing')
@@ -84,15 +90,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument('--episodes', type=int, default=8, help='episodes (bags) (default: 8)')
     p.add_argument('--steps', type=int, default=300, help='steps of 0.1 s per episode (default: 300)')
     p.add_argument('--seed', type=int, default=0, help='seed (default: 0)')
+    p.add_argument('--oil-start', type=float, nargs=2, default=None, metavar=('FIRST', 'LAST'),
+                   help='oil temperature at the start of the first and the last episode [degC], spread evenly '
+                        '(a session over a warm-up; default: warm, held at the 50 degC thermostat)')
     p.add_argument('--overwrite', action='store_true', help='replace existing bags')
     p.add_argument('--json', action='store_true', help='print a machine-readable JSON result')
 
 
 def _load(args: argparse.Namespace):
-    from exact.workbench.data import LoadOptions, load_dataset
+    from exact.workbench.data import LoadOptions, SignalSpec, load_dataset
 
     opts = LoadOptions(dt=args.dt, max_gap=args.max_gap, holdout=args.holdout, payload_topic=args.payload_topic,
-                       skip_bad=args.skip_bad, limits=None if args.no_limits else 'machine')
+                       skip_bad=args.skip_bad, limits=None if args.no_limits else 'machine',
+                       signals=tuple(SignalSpec.parse(x) for x in args.signal))
     return load_dataset(args.bags, opts)
 
 
@@ -104,7 +114,8 @@ def _run(args: argparse.Namespace) -> tuple[str, dict]:
 
     cmd = args.model_command
     if cmd == 'excite':
-        session = excitation.ExcitationConfig(episodes=args.episodes, steps=args.steps, seed=args.seed)
+        session = excitation.ExcitationConfig(episodes=args.episodes, steps=args.steps, seed=args.seed,
+                                              **excitation.oil_session(args.oil_start))
         log = excitation.excite(args.plant, args.out, session, overwrite=args.overwrite)
         text = (f'recorded {len(log.bags)} episodes, {log.steps} steps on the virtual excavator with plant '
                 f'{args.plant!r} into {args.out} (steps with a joint at its limit: {log.limit_steps})')

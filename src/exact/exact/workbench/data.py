@@ -13,11 +13,19 @@ What is read and how (``load_dataset``):
   recorded at the control rate this returns the samples themselves). The valve command of step n is the
   command in force at the middle of the step, ``t_n + dt / 2`` (zero-order hold): the command that drives
   the motion q[n] -> q[n+1], whatever the small offset between the two topics' stamps.
-- The payload is optional: ``payload_topic`` names a topic whose messages carry a number in ``data``
-  (std_msgs/Float64 or Float32) [m^3 or kg]; without it the payload effect is not diagnosable.
+- Measured signals (issue 14) are optional: ``LoadOptions.signals`` names any numeric field of any topic
+  (``SignalSpec``, ``--signal oil_temperature=/excavator/oil_temperature:temperature``; the field defaults by
+  type: sensor_msgs/Temperature ``temperature`` [degC], FluidPressure ``fluid_pressure`` [Pa], std_msgs Float64 /
+  Float32 ``data``). Each is put on the grid like the payload always was: the latest sample at each grid time
+  (header stamp, or the log time for a message without a header), valid when it is at most ``max_gap`` old
+  (older: the sample is dropped and warned, like a missing valve command). The payload is one such signal
+  (``payload_topic``, std_msgs Float64/Float32 ``data`` [m^3 or kg], also ``--signal payload=TOPIC``); without it
+  the payload effect is not diagnosable. ``time``, the time since the start of the recording (its first joint
+  state) [s], is always a signal. Effects read signals by name (``exact.hydraulics.signals``).
 
 Checks (never a silent wrong fit): a missing topic, joint names that are not the four joints, a valve value
-outside 0..16380 counts or stamps that go backwards are errors naming the bag and topic; duplicated stamps
+outside 0..16380 counts, stamps that go backwards, a signal topic that is missing or empty, a field that is not
+a number, or a non-finite signal value are errors naming the bag, topic and field; duplicated stamps
 (the same timeline check as the training data: ``exact.data.bagio.clean_timeline``) and non-finite positions
 are dropped and gaps (joint states or valve commands missing for longer than
 ``max_gap``) split the recording into segments, each with a warning saying what was dropped and how much.
@@ -43,9 +51,53 @@ import numpy as np
 
 from exact.constants import CONTROL_PERIOD_S, JOINT_NAMES, VALVE_MAX, VALVE_MIN
 from exact.data import bagio, schema
-from exact.hydraulics import FitData, ValveModel
+from exact.hydraulics import FitData, Signals, ValveModel
+from exact.hydraulics.signals import check_name
 
 PAYLOAD_TYPES = ('std_msgs/msg/Float64', 'std_msgs/msg/Float32')
+#: Message type -> (default field, unit) of a signal topic.
+SIGNAL_TYPES: dict[str, tuple[str, str]] = {
+    'sensor_msgs/msg/Temperature': ('temperature', 'degC'),
+    'sensor_msgs/msg/FluidPressure': ('fluid_pressure', 'Pa'),
+    'std_msgs/msg/Float64': ('data', ''),
+    'std_msgs/msg/Float32': ('data', ''),
+}
+
+
+@dataclass(frozen=True)
+class SignalSpec:
+    """A measured signal to read: its name for the effects, the topic and the message field.
+
+    Attributes:
+        name: Signal name (``exact.hydraulics.signals``: an identifier, e.g. 'oil_temperature').
+        topic: The topic carrying it.
+        field: Field of the message ('temperature', 'data', a dotted path 'a.b'); None: the default of its type
+            (``SIGNAL_TYPES``).
+        unit: Unit for reports; '' : the default of its type.
+    """
+
+    name: str
+    topic: str
+    field: str | None = None
+    unit: str = ''
+
+    def __post_init__(self) -> None:
+        check_name(self.name, 'signal')
+        if self.name == 'time':
+            raise ValueError("signal 'time' is always there (time since the start of the recording); name yours "
+                             'differently')
+        if not isinstance(self.topic, str) or not self.topic.startswith('/'):
+            raise ValueError(f'signal {self.name}: topic {self.topic!r} must start with "/"')
+
+    @classmethod
+    def parse(cls, text: str) -> SignalSpec:
+        """``NAME=TOPIC[:FIELD]`` ('oil_temperature=/excavator/oil_temperature:temperature')."""
+        name, eq, rest = text.partition('=')
+        if not eq or not rest:
+            raise ValueError(f'--signal {text!r}: expected NAME=TOPIC[:FIELD], e.g. '
+                             f"'oil_temperature=/excavator/oil_temperature:temperature'")
+        topic, _, fld = rest.partition(':')
+        return cls(name.strip(), topic.strip(), fld.strip() or None)
 
 
 class DataWarning(UserWarning):
@@ -61,7 +113,9 @@ class LoadOptions:
         max_gap: A joint-state or valve-command gap longer than this splits a recording [s].
         min_samples: Segments with fewer grid samples are dropped (with a warning).
         holdout: Fraction of the episodes held out for evaluation, in [0, 0.9]; 0: evaluate on the fit data.
-        payload_topic: Topic with the payload (std_msgs Float64/Float32 ``data``), or None.
+        payload_topic: Topic with the payload (std_msgs Float64/Float32 ``data``), or None (same as a
+            ``SignalSpec('payload', topic, 'data')`` in ``signals``).
+        signals: Measured signals to read (``SignalSpec``); ``time`` is always there.
         skip_bad: True: a bag that cannot be used is skipped with a warning instead of an error.
         limits: Joint limits (mechanical stops) the free runs stop at and near which one-step samples are left
             out: 'machine' (``params/machine/excavator_21t.yaml``), a machine YAML path, or None (no limits).
@@ -76,8 +130,13 @@ class LoadOptions:
     skip_bad: bool = False
     limits: str | None = 'machine'
     limit_margin: float = 0.005
+    signals: tuple[SignalSpec, ...] = ()
 
     def __post_init__(self) -> None:
+        names = [sp.name for sp in self.signal_specs]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise ValueError(f'signals: {dup} given more than once (payload_topic is the signal payload)')
         if not self.dt > 0:
             raise ValueError(f'dt: must be > 0 [s], got {self.dt}')
         if not self.max_gap > self.dt:
@@ -88,6 +147,12 @@ class LoadOptions:
             raise ValueError(f'holdout: must be in [0, 0.9], got {self.holdout}')
         if not self.limit_margin >= 0:
             raise ValueError(f'limit_margin: must be >= 0 [rad], got {self.limit_margin}')
+
+    @property
+    def signal_specs(self) -> tuple[SignalSpec, ...]:
+        """Every signal to read: ``signals`` and the payload topic."""
+        extra = (SignalSpec('payload', self.payload_topic, 'data'),) if self.payload_topic else ()
+        return tuple(self.signals) + extra
 
 
 @dataclass
@@ -100,7 +165,8 @@ class Segment:
         t: Grid times (N,) [s] (header-stamp time base of the bag).
         q: Measured joint positions (N, 4) [rad].
         valve: Valve command in force during each step (N, 4) [counts].
-        payload: Payload (N,) [payload unit] or None.
+        signals: Measured signals by name, each (N,) [its unit]: always ``time`` (since the start of the
+            recording [s]), ``payload`` and the others when read.
         heldout: True: used for evaluation only.
         split: True: the bag gave several segments (the name then carries the part).
     """
@@ -110,12 +176,27 @@ class Segment:
     t: np.ndarray
     q: np.ndarray
     valve: np.ndarray
-    payload: np.ndarray | None = None
+    signals: dict[str, np.ndarray] = field(default_factory=dict)
     heldout: bool = False
     split: bool = False
 
+    def __post_init__(self) -> None:
+        if 'time' not in self.signals:
+            self.signals = {**self.signals, 'time': self.t - self.t[0]}
+
     def __len__(self) -> int:
         return len(self.t)
+
+    @property
+    def payload(self) -> np.ndarray | None:
+        """The payload signal (N,) [payload unit], or None."""
+        return self.signals.get('payload')
+
+    def cut(self, a: int, b: int, **changes) -> Segment:
+        """Samples a..b-1 as a new segment (signals cut alike)."""
+        return Segment(self.source, changes.get('part', self.part), self.t[a:b], self.q[a:b], self.valve[a:b],
+                       {k: v[a:b] for k, v in self.signals.items()}, changes.get('heldout', self.heldout),
+                       self.split)
 
     @property
     def name(self) -> str:
@@ -140,6 +221,8 @@ class Dataset:
             virtual excavator does) and one-step samples within ``limit_margin`` of them are left out.
         limit_margin: See ``LoadOptions.limit_margin`` [rad].
         has_payload: Whether a payload series is available.
+        signals: Names of the measured signals every segment carries (always 'time'), sorted.
+        units: Unit of each signal (for reports).
     """
 
     segments: list[Segment]
@@ -149,6 +232,8 @@ class Dataset:
     limits: tuple[np.ndarray, np.ndarray] | None = None
     limit_margin: float = 0.005
     has_payload: bool = False
+    signals: tuple[str, ...] = ('time',)
+    units: dict[str, str] = field(default_factory=lambda: {'time': 's'})
 
     @property
     def fit(self) -> list[Segment]:
@@ -182,7 +267,8 @@ class Dataset:
             'fit': {'segments': len(self.fit), 'samples': self.samples('fit'), 'names': [s.name for s in self.fit]},
             'heldout': {'segments': len(self.heldout), 'samples': self.samples('heldout'),
                         'names': [s.name for s in self.heldout]},
-            'dt': self.dt, 'payload': self.has_payload, 'warnings': list(self.warnings), 'notes': list(self.notes),
+            'dt': self.dt, 'payload': self.has_payload, 'signals': {n: self.units.get(n, '') for n in self.signals},
+            'warnings': list(self.warnings), 'notes': list(self.notes),
             'limits': None if self.limits is None else {j: [float(self.limits[0][i]), float(self.limits[1][i])]
                                                         for i, j in enumerate(JOINT_NAMES)},
         }
@@ -219,6 +305,7 @@ class SegmentSet:
         y: Measured velocities (M, 4) [rad/s], all segments stacked.
         w: Weights (M, 4): 0 where a sample is left out (near a joint limit), else 1.
         valve: Commands (M, 4) [counts]; q: positions (M, 4) [rad]; payload: (M,) or None.
+        signals: Every measured signal of the data by name, (M,) each (``Dataset.signals``); units: their units.
         t: Session time (M,) [s] (since the earliest segment's start).
         starts: Start index of each segment in the stacked arrays (len(records) + 1 entries).
     """
@@ -229,12 +316,18 @@ class SegmentSet:
         self.dt = ds.dt
         self.limits = ds.limits
         self.has_payload = ds.has_payload
+        self.units = dict(ds.units)
         self.segments = list(segments)
         self.records = []
+        self._signals = []
         weights = []
+        names = [n for n in ds.signals if n != 'payload']
         for s in segments:
             pl = None if s.payload is None else s.payload[:-1]
-            self.records.append(FitData(s.valve[:-1], s.velocity(ds.dt), s.q[:-1], pl))
+            rec = FitData(s.valve[:-1], s.velocity(ds.dt), s.q[:-1], pl, signals={n: s.signals[n][:-1] for n in names})
+            self.records.append(rec)
+            self._signals.append(Signals({'payload': np.zeros((len(rec.valve), 1)) if pl is None else pl[:, None],
+                                          **{n: v[:, None] for n, v in rec.signals.items()}}))
             weights.append((~ds.at_limit(s)).astype(float))
         self.y = np.concatenate([r.qdot for r in self.records])
         self.w = np.concatenate(weights)
@@ -242,6 +335,9 @@ class SegmentSet:
         self.q = np.concatenate([r.q for r in self.records])
         self.payload = None if any(r.payload is None for r in self.records) else \
             np.concatenate([r.payload for r in self.records])
+        self.signals = {n: np.concatenate([r.signals[n] for r in self.records]) for n in names}
+        if self.payload is not None:
+            self.signals = {'payload': self.payload, **self.signals}
         t_first = min(float(s.t[0]) for s in segments)
         self.t = np.concatenate([s.t[:-1] - t_first for s in segments])
         self.starts = np.cumsum([0] + [len(r.qdot) for r in self.records])
@@ -249,7 +345,7 @@ class SegmentSet:
 
     def predict(self, model: ValveModel) -> np.ndarray:
         """One-step velocities (M, 4) [rad/s], each segment from the reset state."""
-        out = [model.predict_velocity(r.valve, r.q, r.payload) for r in self.records]
+        out = [model.predict_velocity(r.valve, r.q, signals=sig) for r, sig in zip(self.records, self._signals)]
         return np.concatenate(out) if len(out) > 1 else out[0]
 
     def residual(self, model: ValveModel) -> np.ndarray:
@@ -310,7 +406,7 @@ def _runs(ok: np.ndarray) -> list[tuple[int, int]]:
 def _read_topics(path: Path, options: LoadOptions, out: list[str]) -> dict[str, bagio.Series]:
     """The bag's topics, message types checked (bagio's timeline check: stamps going backwards are a
     ``BagError``, messages repeating the stamp before them are dropped and counted in ``out``)."""
-    topics = [schema.JOINT_STATES, schema.VALVE_CMD] + ([options.payload_topic] if options.payload_topic else [])
+    topics = [schema.JOINT_STATES, schema.VALVE_CMD] + [sp.topic for sp in options.signal_specs]
     series = bagio.read_bag(path, topics, require=[schema.JOINT_STATES, schema.VALVE_CMD])
     for topic, want in ((schema.JOINT_STATES, schema.JOINT_STATE_TYPE), (schema.VALVE_CMD, schema.VALVE_COMMAND_TYPE)):
         if series[topic].msgtype != want:
@@ -368,29 +464,50 @@ def _pieces(path: Path, jt: np.ndarray, options: LoadOptions, out: list[str], no
     return pieces
 
 
-def _payload_series(path: Path, series: dict[str, bagio.Series], options: LoadOptions, t_origin: float,
-                    out: list[str]) -> tuple[np.ndarray, np.ndarray] | None:
-    """(stamps from ``t_origin``, values) of the payload topic, or None without one."""
-    if not options.payload_topic:
-        return None
-    ps = series.get(options.payload_topic)
-    if ps is None or len(ps) == 0:
-        raise bagio.BagError(path, f'payload topic missing or empty (bag has: {sorted(series)})',
-                             options.payload_topic)
-    if ps.msgtype not in PAYLOAD_TYPES:
-        raise bagio.BagError(path, f'payload topic must be one of {list(PAYLOAD_TYPES)}, found {ps.msgtype}',
-                             options.payload_topic)
-    pv = np.array([float(m.data) for m in ps.values])
-    _timeline_warning(path, ps, out)
-    return ps.stamps - t_origin, pv
+def _field(msg, path: str):
+    for part in path.split('.'):
+        msg = getattr(msg, part)
+    return msg
+
+
+def _signal_series(path: Path, series: dict[str, bagio.Series], spec: SignalSpec, t_origin: float,
+                   out: list[str]) -> tuple[np.ndarray, np.ndarray, str]:
+    """(stamps from ``t_origin``, values, unit) of one signal; a missing or empty topic, a field that is not a
+    number or a non-finite value is a ``BagError`` naming the bag, the topic and the field."""
+    ss = series.get(spec.topic)
+    if ss is None or len(ss) == 0:
+        what = 'payload topic' if spec.name == 'payload' else f'signal {spec.name!r}: topic'
+        raise bagio.BagError(path, f'{what} missing or empty (bag has: {sorted(series)})', spec.topic)
+    if spec.name == 'payload' and ss.msgtype not in PAYLOAD_TYPES:
+        raise bagio.BagError(path, f'payload topic must be one of {list(PAYLOAD_TYPES)}, found {ss.msgtype}',
+                             spec.topic)
+    default = SIGNAL_TYPES.get(ss.msgtype)
+    fld = spec.field or (default[0] if default else None)
+    if fld is None:
+        raise bagio.BagError(path, f'signal {spec.name!r}: {ss.msgtype} has no default field (known types: '
+                                   f'{sorted(SIGNAL_TYPES)}); name one: --signal {spec.name}={spec.topic}:FIELD',
+                             spec.topic)
+    try:
+        values = np.array([float(_field(m, fld)) for m in ss.values])
+    except (AttributeError, TypeError, ValueError) as exc:
+        raise bagio.BagError(path, f'signal {spec.name!r}: field {fld!r} of {ss.msgtype} is not a number ({exc})',
+                             spec.topic) from None
+    bad = ~np.isfinite(values)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise bagio.BagError(path, f'signal {spec.name!r}: {int(bad.sum())} non-finite values of field {fld!r} '
+                                   f'(first: message {i} = {values[i]})', spec.topic)
+    _timeline_warning(path, ss, out)
+    unit = spec.unit or (default[1] if default and default[1] else 'payload unit' if spec.name == 'payload' else '')
+    return ss.stamps - t_origin, values, unit
 
 
 def _on_grid(path: Path, t: np.ndarray, q: np.ndarray, valves: tuple[np.ndarray, np.ndarray],
-             payload: tuple[np.ndarray, np.ndarray] | None, options: LoadOptions, out: list[str]
-             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None, np.ndarray]:
+             signals: dict[str, tuple[np.ndarray, np.ndarray]], options: LoadOptions, out: list[str]
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray], np.ndarray]:
     """One gap-free stretch (joint-state stamps ``t``, positions ``q``) on the model grid: (grid, q, valve,
-    payload or None, valid): the valve command in force at the middle of each step (zero-order hold) and the
-    latest payload; ``valid`` is False where either is older than ``max_gap`` (the dropped samples warned)."""
+    signals, valid): the valve command in force at the middle of each step (zero-order hold) and the latest
+    sample of each signal; ``valid`` is False where any is older than ``max_gap`` (the dropped samples warned)."""
     dt = options.dt
     t0, t1 = t[0], t[-1]
     n = int(math.floor((t1 - t0) / dt + 1e-6)) + 1
@@ -401,28 +518,26 @@ def _on_grid(path: Path, t: np.ndarray, q: np.ndarray, valves: tuple[np.ndarray,
     k = np.searchsorted(vt, mid, side='right') - 1
     ok = (k >= 0) & (mid - vt[np.maximum(k, 0)] <= options.max_gap)
     valve = vv[np.maximum(k, 0)]
-    pl_ok = np.ones(n, bool)
-    pl = None
-    if payload is not None:
-        kp = np.searchsorted(payload[0], grid + 1e-3 * dt, side='right') - 1
-        pl_ok = (kp >= 0) & (grid - payload[0][np.maximum(kp, 0)] <= options.max_gap)
-        pl = payload[1][np.maximum(kp, 0)]
-        if np.any(pl[pl_ok] < 0) or not np.all(np.isfinite(pl[pl_ok])):
+    valid = ok.copy()
+    what = [f'{int((~ok).sum())} without a valve command within {options.max_gap} s'] if not ok.all() else []
+    on_grid = {}
+    for name, (st, sv) in signals.items():
+        ks = np.searchsorted(st, grid + 1e-3 * dt, side='right') - 1
+        s_ok = (ks >= 0) & (grid - st[np.maximum(ks, 0)] <= options.max_gap)
+        on_grid[name] = sv[np.maximum(ks, 0)].astype(float)
+        if name == 'payload' and np.any(on_grid[name][s_ok] < 0):
             raise bagio.BagError(path, 'payload values must be finite and >= 0', options.payload_topic)
-    valid = ok & pl_ok
+        if not s_ok.all():
+            what.append(f'{int((~s_ok).sum())} without a {name} value within {options.max_gap} s')
+        valid &= s_ok
     if not valid.all():
-        what = []
-        if not ok.all():
-            what.append(f'{int((~ok).sum())} without a valve command within {options.max_gap} s')
-        if not pl_ok.all():
-            what.append(f'{int((~pl_ok).sum())} without a payload value within {options.max_gap} s')
         out.append(f'{path.name}: dropped {int((~valid).sum())} of {n} samples ({100 * (~valid).sum() / n:.1f}%) '
                    f'between t = {t0:.2f} and {t1:.2f} s: {", ".join(what)}')
-    return grid, q, valve, pl, valid
+    return grid, q, valve, on_grid, valid
 
 
-def load_bag(path: str | Path, options: LoadOptions = LoadOptions(),
-             out: list[str] | None = None, notes: list[str] | None = None) -> list[Segment]:
+def load_bag(path: str | Path, options: LoadOptions = LoadOptions(), out: list[str] | None = None,
+             notes: list[str] | None = None, units: dict[str, str] | None = None) -> list[Segment]:
     """Read one bag into checked segments on the ``options.dt`` grid.
 
     Args:
@@ -430,6 +545,7 @@ def load_bag(path: str | Path, options: LoadOptions = LoadOptions(),
         options: Reading options.
         out: List that collects warnings (what was dropped and how much).
         notes: List that collects notes (resampling).
+        units: Dict that collects the unit of each signal.
 
     Raises:
         BagError: A topic is missing, joint names are wrong, stamps go backwards or values are out of range.
@@ -443,17 +559,20 @@ def load_bag(path: str | Path, options: LoadOptions = LoadOptions(),
     t_origin = float(jt[0])
     jt = jt - t_origin
     pieces = _pieces(path, jt, options, out, notes)
-    payload = _payload_series(path, series, options, t_origin, out)
+    read = {sp.name: _signal_series(path, series, sp, t_origin, out) for sp in options.signal_specs}
+    signals = {name: (st, sv) for name, (st, sv, _) in read.items()}
+    if units is not None:
+        units.update({name: unit for name, (_, _, unit) in read.items()})
     segments: list[Segment] = []
     dropped_short = 0
     for a, b in pieces:
-        grid, q, valve, pl, valid = _on_grid(path, jt[a:b], jq[a:b], (vt - t_origin, vv), payload, options, out)
+        grid, q, valve, sig, valid = _on_grid(path, jt[a:b], jq[a:b], (vt - t_origin, vv), signals, options, out)
         for s, e in _runs(valid):
             if e - s < options.min_samples:
                 dropped_short += e - s
                 continue
-            segments.append(Segment(path, 0, grid[s:e] + t_origin, q[s:e], valve[s:e].astype(float),
-                                    None if pl is None else pl[s:e].astype(float)))
+            seg_sig = {'time': grid[s:e].copy(), **{k: v[s:e] for k, v in sig.items()}}
+            segments.append(Segment(path, 0, grid[s:e] + t_origin, q[s:e], valve[s:e].astype(float), seg_sig))
     if dropped_short:
         out.append(f'{path.name}: dropped {dropped_short} samples in pieces shorter than {options.min_samples} '
                    f'samples ({options.min_samples * options.dt:.1f} s) between gaps')
@@ -501,10 +620,8 @@ def _holdout_split(segments: list[Segment], fraction: float, notes: list[str], m
         else:
             k = int(round(cut_at - seen))
             if k >= min_samples and len(s) - k >= min_samples:
-                first = Segment(s.source, s.part, s.t[:k], s.q[:k], s.valve[:k],
-                                None if s.payload is None else s.payload[:k])
-                second = Segment(s.source, s.part + 1, s.t[k:], s.q[k:], s.valve[k:],
-                                 None if s.payload is None else s.payload[k:], heldout=True)
+                first = s.cut(0, k)
+                second = s.cut(k, len(s), part=s.part + 1, heldout=True)
                 out += [first, second]
             else:
                 s.heldout = seen + len(s) / 2 >= cut_at
@@ -559,34 +676,43 @@ def load_dataset(paths: str | Path | Iterable[str | Path], options: LoadOptions 
     """
     warn: list[str] = []
     notes: list[str] = []
+    units = {'time': 's'}
     segments: list[Segment] = []
-    payloads = []
     for p in bagio.bag_paths(paths):
         try:
-            segs = load_bag(p, options, warn, notes)
+            segs = load_bag(p, options, warn, notes, units)
         except bagio.BagError as exc:
             if not options.skip_bad:
                 raise
             warn.append(f'skipped {p.name}: {exc.reason}' + (f' [{exc.topic}]' if exc.topic else ''))
             continue
         segments += segs
-        payloads.append(segs[0].payload is not None)
     if not segments:
         raise bagio.BagError(Path(str(paths)) if isinstance(paths, (str, Path)) else Path('.'),
                              'no usable recordings')
     segments = _holdout_split(segments, options.holdout, notes, options.min_samples)
     limits = _limits(segments, options, warn, notes)
-    ds = Dataset(segments, options.dt, warn, notes, limits, options.limit_margin,
-                 has_payload=bool(payloads) and all(payloads))
+    ds = _dataset(segments, options.dt, warn, notes, limits, options.limit_margin, units)
     for w in warn:
         warnings.warn(w, DataWarning, stacklevel=2)
     return ds
 
 
+def _dataset(segments: list[Segment], dt: float, warn: list[str], notes: list[str], limits, margin: float,
+             units: dict[str, str]) -> Dataset:
+    """The ``Dataset``: the signals are those every segment carries."""
+    names = set.intersection(*(set(s.signals) for s in segments))
+    return Dataset(segments, dt, warn, notes, limits, margin, has_payload='payload' in names,
+                   signals=tuple(sorted(names)), units={n: units.get(n, '') for n in sorted(names)})
+
+
 def dataset_from_arrays(records: Sequence[tuple[np.ndarray, np.ndarray]], dt: float = CONTROL_PERIOD_S,
                         holdout: float = 0.25, payloads: Sequence[np.ndarray] | None = None,
-                        name: str = 'array', limits: str | None = None) -> Dataset:
-    """A ``Dataset`` from in-memory (valve (N, 4) [counts], q (N, 4) [rad]) pairs on the dt grid (no bag)."""
+                        name: str = 'array', limits: str | None = None,
+                        signals: Sequence[dict[str, np.ndarray]] | None = None,
+                        units: dict[str, str] | None = None) -> Dataset:
+    """A ``Dataset`` from in-memory (valve (N, 4) [counts], q (N, 4) [rad]) pairs on the dt grid (no bag);
+    ``signals``: per record the measured signals by name, each (N,)."""
     segments = []
     for i, (valve, q) in enumerate(records):
         valve = np.asarray(valve, dtype=float)
@@ -595,11 +721,17 @@ def dataset_from_arrays(records: Sequence[tuple[np.ndarray, np.ndarray]], dt: fl
             raise ValueError(f'record {i}: valve and q must both be (N, 4), got {valve.shape} and {q.shape}')
         if not (np.all(np.isfinite(q)) and np.all((valve >= VALVE_MIN) & (valve <= VALVE_MAX))):
             raise ValueError(f'record {i}: non-finite positions or valve commands outside [0, 16380] counts')
-        pl = None if payloads is None else np.asarray(payloads[i], dtype=float)
-        segments.append(Segment(Path(f'{name}_{i:03d}'), 0, dt * np.arange(len(q)), q, valve, pl))
+        sig = {k: np.asarray(v, dtype=float) for k, v in (signals[i] if signals is not None else {}).items()}
+        if payloads is not None:
+            sig['payload'] = np.asarray(payloads[i], dtype=float)
+        for k, v in sig.items():
+            check_name(k, f'record {i}: signal')
+            if v.shape != (len(q),) or not np.all(np.isfinite(v)):
+                raise ValueError(f'record {i}: signal {k}: expected {len(q)} finite values, got shape {v.shape}')
+        segments.append(Segment(Path(f'{name}_{i:03d}'), 0, dt * np.arange(len(q)), q, valve, sig))
     notes: list[str] = []
     warn: list[str] = []
     segments = _holdout_split(segments, holdout, notes, 5)
     opts = LoadOptions(dt=dt, limits=limits)
-    return Dataset(segments, dt, warn, notes, _limits(segments, opts, warn, notes), opts.limit_margin,
-                   has_payload=payloads is not None)
+    return _dataset(segments, dt, warn, notes, _limits(segments, opts, warn, notes), opts.limit_margin,
+                    {'time': 's', 'payload': 'payload unit', **(units or {})})

@@ -5,11 +5,13 @@ Procedure for a model A and a dataset (fit and held-out episodes):
 1. Reference: A with its own continuous parameters refitted on the fit episodes (a model from a YAML may
    simply have stale parameters; that is reported, and the reference keeps it from passing as a missing
    effect). Its residual is analysed joint by joint (``exact.workbench.analysis``): dependence on the
-   command, direction, joint angles, payload, the other joints' commands and time, autocorrelation and
+   command, direction, joint angles, the other joints' commands and every measured signal of the data (payload,
+   oil temperature, pressures, ..., and time since the start of the recording), autocorrelation and
    residual-command cross-correlation with the 99 % band.
-2. Candidates: every registered effect type that can be fitted from valve commands and joints
-   (``exact.workbench.candidates``; user effects registered with ``@register_effect`` or named as
-   ``candidates``), except those A already has on a joint. Each is added to the reference and fitted
+2. Candidates: every registered effect type that can be fitted from valve commands, joints and the signals the
+   data carry (``exact.workbench.candidates``; user effects registered with ``@register_effect`` or named as
+   ``candidates``; an effect reading a signal, ``inputs = ('oil_temperature',)``, only when the data carry it),
+   except those A already has on a joint. Each is added to the reference and fitted
    (``exact.workbench.fitting.init_effect``: grid start, discrete sweep, least squares with the joint's
    base), for every joint separately (flow sharing, which couples joints, for all at once).
 3. Scoring, per joint: the held-out free-run joint-position RMSE of the reference against reference +
@@ -39,7 +41,7 @@ from exact.config import ConfigError
 from exact.constants import JOINT_NAMES
 from exact.hydraulics import FULL, ValveModel
 from exact.workbench.analysis import AnalysisConfig, JointResidual, analyse
-from exact.workbench.candidates import Candidate, Context, candidate_for, registered_candidates
+from exact.workbench.candidates import Candidate, Context, candidate_for, missing_inputs, registered_candidates
 from exact.workbench.data import Dataset, SegmentSet
 from exact.workbench.fitting import (
     POLISH,
@@ -302,7 +304,7 @@ def summarise(name: str, params: dict[str, float], model: ValveModel, joint: str
     p = params
     extra: dict[str, float] = {}
     if name == 'delay':
-        return f'delay = {p["delay_s"]:.2g} s', extra
+        return f'delay = {p["delay_s"]:.3g} s', extra
     if name == 'lag':
         return f'spool lag tau = {p["tau_s"]:.3g} s', extra
     if name == 'slew':
@@ -323,6 +325,12 @@ def summarise(name: str, params: dict[str, float], model: ValveModel, joint: str
         return f'needs {share:.3g} pump capacities per rad/s', extra
     if name == 'payload':
         return f'k_pos = {p["k_pos"]:.3g}, k_neg = {p["k_neg"]:.3g} per payload unit', extra
+    if name == 'oil_temperature':
+        e = model.effect(next(x.name for x in model.effects if type(x).type_name == 'oil_temperature'))
+        ref, beta = e.options.ref_c, e.options.beta
+        cold, hot = (float(np.exp(p['n'] * beta * (t - ref))) for t in (ref - 35.0, ref + 20.0))
+        return (f'speed ~ viscosity^-n, n = {p["n"]:.3g}: x{cold:.2f} at {ref - 35:.0f} degC, x{hot:.2f} at '
+                f'{ref + 20:.0f} degC'), extra
     return ', '.join(f'{k} = {_fmt(v)}' for k, v in p.items()), extra
 
 
@@ -387,12 +395,27 @@ def evidence(cand: Candidate, res: CandidateResult, jr: JointResidual, model: Va
         if t is not None and len(t.values):
             parts.append(f'{joint}: the measured/model speed ratio varies with the payload from {t.values.min():.2f} '
                          f'to {t.values.max():.2f}: payload dependence')
+    for signal in (n for n in cand.inputs if n != 'payload'):
+        t = jr.test(signal)
+        if t is not None and len(t.values) and t.significant:
+            parts.append(f'{joint}: the residual depends on {signal}: measured/model speed ratio '
+                         f'{t.values.min():.2f} to {t.values.max():.2f} over {_span(t)} '
+                         f'({100 * t.r2:.0f}% of the residual power)')
     if not parts and res.removes:
         labels = [_structure_label(k, jr, dt) for k in res.removes]
         parts.append(f'{joint}: removes the residual\'s dependence on {", ".join(labels)}')
     parts.append(f'adding {res.summary} cuts {joint} free-run RMSE {res.rmse_before:.3g} -> {res.rmse_after:.3g} '
                  f'rad ({res.factor:.1f}x)')
     return '; '.join(parts)
+
+
+def _span(t) -> str:
+    """'15-70 degC': the range of a test's variable."""
+    return f'{t.span[0]:.3g}-{t.span[1]:.3g}' + (f' {t.unit}' if t.unit else '')
+
+
+def _is_signal(key: str) -> bool:
+    return key not in ('command', 'direction', 'others', 'xcorr', 'acorr') and not key.startswith('angle:')
 
 
 def _structure_label(key: str, jr: JointResidual, dt: float) -> str:
@@ -419,15 +442,16 @@ def _metrics(ev: Evaluation, j: int) -> dict:
 
 def _candidate_list(model: ValveModel, ds: Dataset, extra: Sequence[str | Candidate],
                     only: Sequence[str] | None) -> tuple[list[Candidate], dict[str, str]]:
-    cands, skipped = registered_candidates(ds.has_payload)
+    cands, skipped = registered_candidates(ds.signals)
     for x in extra:
         if isinstance(x, Candidate):
             c = x
         else:
             term = parse_term(x, 'candidate')
             c = candidate_for(term.cls, term.plugin, term.plugin_file)
-        if c.needs_payload and not ds.has_payload:
-            skipped[c.name] = 'not diagnosable: the bags carry no payload measure (give --payload-topic)'
+        why = missing_inputs(c, ds.signals)
+        if why:
+            skipped[c.name] = why
             continue
         cands = [k for k in cands if k.cls is not c.cls] + [c]
     if only is not None:
@@ -678,8 +702,9 @@ def _unexplained_text(joint: str, key: str, jr: JointResidual, dt: float, missin
     t = jr.test(key)
     how = ''
     if t is not None:
+        over = _span(t) if _is_signal(key) else 'its range'
         if t.kind == 'gain' and len(t.values):
-            how = f' (measured/model speed ratio {t.values.min():.2f} to {t.values.max():.2f} over its range, ' \
+            how = f' (measured/model speed ratio {t.values.min():.2f} to {t.values.max():.2f} over {over}, ' \
                   f'{100 * t.r2:.0f}% of the residual power)'
         elif len(t.values):
             how = f' (mean residual {t.values.min():+.3g} to {t.values.max():+.3g} rad/s over its range, ' \

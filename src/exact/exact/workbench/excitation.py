@@ -69,6 +69,19 @@ class ExcitationConfig:
                 raise ValueError(f'{name}: must be in [0, 1], got {getattr(self, name)}')
 
 
+#: The oil of a warm-up session (``oil_session``): a small heat capacity (a test rig's tank, so the oil warms by a
+#: few degrees per episode) and the thermostat above the range, so the temperature follows the work.
+WARMUP_OIL = OilConfig(heat_capacity_kj_per_k=100.0, thermostat_c=95.0)
+
+
+def oil_session(start_c: tuple[float, float] | None) -> dict:
+    """``ExcitationConfig`` fields of a session whose episodes start at oil temperatures spread over ``start_c``
+    [degC] (None: none; the default warm machine)."""
+    if start_c is None:
+        return {}
+    return {'oil': WARMUP_OIL, 'oil_start_c': (float(start_c[0]), float(start_c[1]))}
+
+
 @dataclass
 class SessionLog:
     """What ``excite`` recorded: the bags, the steps a joint touched a limit (0 when all went well)."""

@@ -14,7 +14,9 @@ How a structure is fitted (``fit_model``):
    correction of each joint's prediction, which stands in for refitting the base), its discrete parameters
    (delays) are swept over their whole grid (the two best refined), then least squares refines it together
    with the base and the other effects of the same joints.
-3. All continuous parameters together; each delay is re-checked one step either side.
+3. All continuous parameters together; each delay is re-checked one step either side (then refined again: a
+   delay is continuous, interpolated between control steps) and goes back to the nearest whole step where the
+   data cannot tell the difference (F-test, ``_whole_steps``).
 4. Free-run polish: the continuous parameters once more on the integrated one-step error, the position
    error of the model's velocities integrated from the measured start of each segment (output error; for
    white position noise the maximum-likelihood criterion, while the one-step error of differenced positions
@@ -41,6 +43,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy import stats
 
 from exact.constants import JOINT_NAMES
 from exact.hydraulics import ValveModel, fit_linear
@@ -315,21 +318,39 @@ class FitOutcome:
     fitted: bool = True
 
 
-def _check_model_data(model: ValveModel, data: SegmentSet, fitting: bool) -> list[str]:
-    """Errors for a model the data cannot fit; notes (also warned) for one used as given."""
+def _check_model_data(model: ValveModel, data: SegmentSet, fitting: bool) -> tuple[list[str], list[str]]:
+    """(notes, parameter patterns to hold) for a model whose effects read signals the data do not carry.
+
+    Fitting: an effect needing the payload, or a signal without a neutral default, is a ``FitError``; one with a
+    neutral default (the oil temperature's reference) is evaluated there and its parameters are held (they are
+    not identifiable without the signal). Used as given: a note (also warned) for each.
+    """
     if abs(model.dt - data.dt) > 1e-12:
         raise FitError(f'model dt = {model.dt} s differs from the data grid dt = {data.dt} s (load the data with '
                        f'dt={model.dt} or use a model with dt={data.dt})')
     users = [e.name for e in model.effects if type(e).type_name == 'payload' or
              (e.plugin is not None and getattr(type(e), 'fit_needs_payload', False))]
+    notes, hold = [], []
     if users and not data.has_payload:
         if fitting:
             raise FitError(f'effects {users} need a payload measure, but the bags carry none (give --payload-topic '
                            f'/ LoadOptions.payload_topic)')
-        note = f'{model.name}: the bags carry no payload measure: effects {users} evaluated with payload 0'
+        notes.append(f'{model.name}: the bags carry no payload measure: effects {users} evaluated with payload 0')
+    for e in model.effects:
+        missing = [n for n in type(e).inputs if n not in data.signals and n != 'payload']
+        if not missing:
+            continue
+        neutral = all(e.signal_default(n) is not None for n in missing)
+        if fitting and not neutral:
+            raise FitError(f'effect {e.name!r} needs the signal(s) {missing}, but the bags carry none (give --signal '
+                           f'{missing[0]}=TOPIC[:FIELD] / LoadOptions.signals)')
+        notes.append(f'{model.name}: the bags carry no {", ".join(missing)} signal: effect {e.name!r} evaluated at '
+                     f'its neutral value ({", ".join(f"{n} = {e.signal_default(n):g}" for n in missing)})'
+                     + (', its parameters held' if fitting else ''))
+        hold.append(f'{e.name}.*')
+    for note in notes:
         warnings.warn(note, DataWarning, stacklevel=3)
-        return [note]
-    return []
+    return notes, hold
 
 
 def noise_std(model: ValveModel, data: SegmentSet) -> np.ndarray:
@@ -346,7 +367,7 @@ def noise_std(model: ValveModel, data: SegmentSet) -> np.ndarray:
 
 def context(data: SegmentSet) -> Context:
     """What the candidates' start grids scale with: the measured speeds and whether there is a payload."""
-    return Context(speed=data.speed(), has_payload=data.payload is not None)
+    return Context(speed=data.speed(), has_payload=data.payload is not None, signals=tuple(data.signals))
 
 
 def one_step_rmse(model: ValveModel, data: SegmentSet) -> np.ndarray:
@@ -377,8 +398,7 @@ def _base_line(src: ValveModel, data: SegmentSet, given: set[str], fix: Sequence
 def _delay_neighbours(work: ValveModel, result: Refined, names: list[str], data: SegmentSet, given: set[str],
                       fix: Sequence[str]) -> ValveModel:
     """Step 3's delay check: every fitted delay one step either side, kept per joint where it fits better."""
-    discrete = [k for k in work.params() if k.partition('.')[0] != 'base' and k not in given
-                and not any(fnmatch.fnmatchcase(k, p) for p in fix) and work.param_spec(k).discrete]
+    discrete = _swept(work, given, fix)
     for step in (-1, 1) if discrete else ():
         trial = work.copy()
         vals = {}
@@ -386,7 +406,8 @@ def _delay_neighbours(work: ValveModel, result: Refined, names: list[str], data:
             v = trial.params()[k] + step * trial.dt
             spec_k = trial.param_spec(k)
             if spec_k.lower - 1e-9 <= v <= spec_k.upper + 1e-9:
-                vals[k] = round(v / trial.dt) * trial.dt
+                vals[k] = round(v / trial.dt) * trial.dt if spec_k.discrete else min(max(v, spec_k.lower),
+                                                                                       spec_k.upper)
         if not vals:
             continue
         trial.set_params(vals)
@@ -397,6 +418,42 @@ def _delay_neighbours(work: ValveModel, result: Refined, names: list[str], data:
             result = Refined(work, data.rss(work))
         elif better and tr.rss.sum() < result.rss.sum():
             work, result = tr.model, tr
+    return work
+
+
+def _swept(work: ValveModel, given: set[str], fix: Sequence[str]) -> list[str]:
+    """The discrete and swept parameters (delays) of the effects a fit may change."""
+    return [k for k in work.params() if k.partition('.')[0] != 'base' and k not in given
+            and not any(fnmatch.fnmatchcase(k, p) for p in fix)
+            and (work.param_spec(k).discrete or work.param_spec(k).sweep)]
+
+
+def _whole_steps(work: ValveModel, names: list[str], data: SegmentSet, given: set[str], fix: Sequence[str],
+                 p_max: float = 1e-3) -> ValveModel:
+    """Step 3's last check: a fitted swept parameter (a delay) off the control-step grid goes back to the nearest
+    whole step where the data cannot tell the two apart (the one-step RSS grows by less than an F-test at
+    ``p_max`` allows for one parameter, the others refitted): a delay of 0.3 s fitted as 0.2996 s stays 0.3 s,
+    one of 0.35 s stays 0.35 s."""
+    swept = [k for k in _swept(work, given, fix) if work.param_spec(k).sweep and k in names]
+    params = work.params()
+    off = {k: round(params[k] / work.dt) * work.dt for k in swept
+           if abs(params[k] / work.dt - round(params[k] / work.dt)) > 1e-9}
+    if not off:
+        return work
+    trial = work.copy()
+    trial.set_params(off)
+    rest = [n for n in names if n not in off]
+    snapped = refine(trial, rest, data, max_nfev=60)
+    before = data.rss(work)
+    n_fit = data.w.sum(axis=0)
+    crit = stats.f.isf(p_max, 1, np.maximum(n_fit - len(names) / 4 - 1, 1))
+    ok = (snapped.rss - before) / np.maximum(before / np.maximum(n_fit - len(names) / 4 - 1, 1), 1e-300) < crit
+    joints = [j for j in range(4) if ok[j] and any(joint_of(k) == j for k in off)]
+    if not joints:
+        return work
+    if is_coupled(work, names):
+        return snapped.model if all(ok[joint_of(k)] for k in off) else work
+    copy_joints(work, snapped.model, joints)
     return work
 
 
@@ -446,7 +503,8 @@ def fit_model(spec: str | ModelSpec | ValveModel, data: Dataset | SegmentSet, fi
     data = as_view(data, 'fit')
     ms = spec if isinstance(spec, ModelSpec) else parse_spec(spec, data.dt)
     as_given = ms.fixed and not refit
-    given_notes = _check_model_data(ms.model, data, fitting=not as_given)
+    given_notes, held = _check_model_data(ms.model, data, fitting=not as_given)
+    fix = [*fix, *held]
     if as_given:
         m = ms.model.copy()
         return FitOutcome(ms.text, m, one_step_rmse(m, data), [], given_notes, time.perf_counter() - t_start,
@@ -461,6 +519,7 @@ def fit_model(spec: str | ModelSpec | ValveModel, data: Dataset | SegmentSet, fi
     names = free_names(work, JOINT_NAMES, fix, free)
     result = refine(work, names, data, max_nfev=100)
     work = _delay_neighbours(result.model, result, names, data, given, fix)
+    work = _whole_steps(work, names, data, given, fix)
     if polish:  # the same parameters on the integrated (position) error, what free runs are scored on
         work = refine(work, names, data, max_nfev=40, integrate=True).model
     notes = _bound_notes(work, names)

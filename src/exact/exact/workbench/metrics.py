@@ -31,25 +31,26 @@ def free_run(model: ValveModel, seg: Segment, limits: tuple[np.ndarray, np.ndarr
     """Simulated positions (N, 4) [rad] of ``seg`` from its measured first sample and its valve commands.
 
     ``out[n]`` is the position at which command n acts (``out[0]`` = the measured q[0]), comparable with
-    ``seg.q[n]``. With ``limits`` (lower, upper) [rad] a joint stops at a limit, as on the virtual excavator.
+    ``seg.q[n]``. The model's effects see the segment's measured signals. With ``limits`` (lower, upper) [rad] a
+    joint stops at a limit, as on the virtual excavator.
     """
     dt = model.dt
     q0 = seg.q[0].copy()
+    sig = model.signals(None, seg.signals, len(seg))  # the segment's measured signals (payload, time, ...)
     if model.uses_position:
         m = model.copy()
         m.reset()
         n = len(seg)
         out = np.empty((n, 4))
         q = q0
-        pl = np.zeros(n) if seg.payload is None else seg.payload
         lo, hi = limits if limits is not None else (None, None)
         for i in range(n):
             out[i] = q
-            q = q + dt * m.step(seg.valve[i], q, float(pl[i]))
+            q = q + dt * m.step(seg.valve[i], q, signals=sig.row(i))
             if lo is not None:
                 q = np.clip(q, lo, hi)
         return out
-    qdot = model.predict_velocity(seg.valve, None, seg.payload)
+    qdot = model.predict_velocity(seg.valve, None, signals=sig)
     out = np.add.accumulate(np.vstack([q0[None], dt * qdot[:-1]]), axis=0)
     if limits is None:
         return out

@@ -19,6 +19,9 @@ Hidden parameters and what "the fitted parameter" is (the identifiable quantity,
 | effect | joint(s) | hidden parameter | compared |
 |---|---|---|---|
 | delay | any | 0.1..0.5 s (whole steps) | delay_s |
+| fractional_delay | any | 0.15..0.45 s (any value: between control steps) | delay_s |
+| oil_temperature | all four | n 0.12..0.35 per joint (speed ~ viscosity^-n), the episodes | n |
+|  |  | starting at 15..70 degC (a warm-up session, signal oil_temperature) | |
 | dead_zone | any | width 0.05..0.25 of full command | width |
 | saturation | any | max speed 0.4..0.8 of the joint's full-command speed | max_speed |
 | asymmetry | any | gain_pos = 1 + s a, gain_neg = 1 - s a, a 0.12..0.3, s = +-1 | gain_pos / gain_neg |
@@ -38,14 +41,18 @@ from pathlib import Path
 import numpy as np
 
 from exact.constants import JOINT_NAMES
+from exact.data import schema
 from exact.hydraulics import PAPER_COEFFS
-from exact.workbench.data import LoadOptions, load_dataset
+from exact.workbench.data import LoadOptions, SignalSpec, load_dataset
 from exact.workbench.diagnosis import Diagnosis, diagnose
-from exact.workbench.excitation import ExcitationConfig, excite
+from exact.workbench.excitation import ExcitationConfig, excite, oil_session
 from exact.workbench.fitting import fit_model
 from exact.workbench.metrics import evaluate
 
-EFFECTS = ('delay', 'dead_zone', 'saturation', 'asymmetry', 'flow_sharing', 'geometry')
+EFFECTS = ('delay', 'dead_zone', 'saturation', 'asymmetry', 'flow_sharing', 'geometry', 'fractional_delay',
+           'oil_temperature')
+#: Oil temperatures the episodes of an oil-temperature scenario start at [degC] (first, last)
+OIL_START = (15.0, 70.0)
 #: Sensor noise of the scenarios [rad] (as the realistic plant: encoder on the swing, inclinometers elsewhere)
 NOISE = 'noise(swing.std=0.0005,boom.std=0.001,stick.std=0.001,bucket.std=0.001)'
 #: Full-deflection speed of each joint in the paper's linear model [rad/s]
@@ -57,12 +64,14 @@ OPERATING_RANGE = {'boom': (-0.86, 0.6), 'stick': (0.96, 2.48), 'bucket': (-0.4,
 
 @dataclass
 class Hidden:
-    """One hidden effect: its spec term, the joints it acts on and the value to recover per joint."""
+    """One hidden effect: its spec term, the joints it acts on and the value to recover per joint; ``signals``:
+    the measured signals the recording must carry for it."""
 
     effect: str
     term: str
     joints: tuple[str, ...]
     truth: dict[str, float | tuple[float, float]]
+    signals: tuple[str, ...] = ()
 
 
 def draw(effect: str, rng: np.random.Generator) -> Hidden:
@@ -71,6 +80,13 @@ def draw(effect: str, rng: np.random.Generator) -> Hidden:
     if effect == 'delay':
         d = 0.1 * int(rng.integers(1, 6))
         return Hidden(effect, f'delay@{j}(delay_s={d:.1f})', (j,), {j: d})
+    if effect == 'fractional_delay':
+        d = round(float(rng.uniform(0.15, 0.45)), 3)
+        return Hidden('delay', f'delay@{j}(delay_s={d})', (j,), {j: d})
+    if effect == 'oil_temperature':
+        n = {jj: round(float(rng.uniform(0.12, 0.35)), 3) for jj in JOINT_NAMES}
+        sets = ','.join(f'{jj}.n={v}' for jj, v in n.items())
+        return Hidden('oil_temperature', f'oil_temperature({sets})', JOINT_NAMES, n, ('oil_temperature',))
     if effect == 'dead_zone':
         w = float(rng.uniform(0.05, 0.25))
         return Hidden(effect, f'dead_zone@{j}(width={w:.4f})', (j,), {j: round(w, 4)})
@@ -117,6 +133,8 @@ def fitted_value(effect: str, params: dict[str, float]) -> float | tuple[float, 
         return params['share']
     if effect == 'geometry':
         return params['c1'], params['s1']
+    if effect == 'oil_temperature':
+        return params['n']
     raise ValueError(effect)
 
 
@@ -182,11 +200,23 @@ class ScenarioResult:
             '; '.join(parts) + f' ({self.seconds:.1f} s)'
 
 
-def record(plant_spec: str, seed: int, folder: str | Path, episodes: int = 8, steps: int = 300) -> Path:
-    """Record an identification session of ``plant_spec`` (+ sensor noise) into ``folder``."""
+def record(plant_spec: str, seed: int, folder: str | Path, episodes: int = 8, steps: int = 300,
+           oil_start: tuple[float, float] | None = None) -> Path:
+    """Record an identification session of ``plant_spec`` (+ sensor noise) into ``folder``; ``oil_start``: the
+    episodes start at oil temperatures spread over it [degC] (``exact.workbench.excitation.oil_session``)."""
     folder = Path(folder)
-    excite(f'{plant_spec}+{NOISE}', folder, ExcitationConfig(episodes=episodes, steps=steps, seed=seed))
+    excite(f'{plant_spec}+{NOISE}', folder, ExcitationConfig(episodes=episodes, steps=steps, seed=seed,
+                                                             **oil_session(oil_start)))
     return folder
+
+
+#: How the scenarios read the oil temperature of their bags
+OIL_SIGNAL = SignalSpec('oil_temperature', schema.OIL_TEMPERATURE, 'temperature')
+
+
+def load_options(hidden: Hidden) -> LoadOptions:
+    """How a scenario's bags are read: with the signals its hidden effect needs."""
+    return LoadOptions(signals=(OIL_SIGNAL,) if 'oil_temperature' in hidden.signals else ())
 
 
 def check(hidden: Hidden, diag: Diagnosis) -> list[JointCheck]:
@@ -216,12 +246,13 @@ def run_draw(effect: str, seed: int, episodes: int = 8, steps: int = 300, min_fa
     hidden = draw(effect, rng)
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(dir=workdir) as tmp:
-        record(f'paper_linear+{hidden.term}', seed, tmp, episodes, steps)
-        ds = load_dataset(tmp, LoadOptions())
+        record(f'paper_linear+{hidden.term}', seed, tmp, episodes, steps,
+               OIL_START if 'oil_temperature' in hidden.signals else None)
+        ds = load_dataset(tmp, load_options(hidden))
         diag = diagnose(ds, 'linear')
     checks = check(hidden, diag)
     res = ScenarioResult([hidden], seed, checks, diag, time.perf_counter() - t0)
-    res.ranked_first = all(c.first == effect for c in checks)
+    res.ranked_first = all(c.first == hidden.effect for c in checks)
     res.accurate = all(c.error <= tolerance for c in checks)
     # the error cut is checked on the joint the effect affects most (largest linear-model error): a joint
     # that shares a pump but hardly moves (the slow boom) may be affected by less than 5x the noise floor
