@@ -8,6 +8,7 @@ recorder:
     topics:                           # schema topics, or /topic=pkg/msg/Type
       - /excavator/joint_states
       - /excavator/valve_cmd
+      - /excavator/oil_temperature
       - /excavator/joint_target
       - /rc/valve_cmd
       - /camera/front/image_raw/compressed
