@@ -59,5 +59,5 @@ members: 3                 # trainings averaged at inference (exact train writes
 temporal_ensemble_m: -0.2   # w_i = exp(-m i), i = 0 oldest: the newest weighs more (ACT: 0.01; README, policy)
 temporal_ensemble_mode: ensemble
 device: cpu
-inference_autocast: none   # fp32 is fast enough at this size (see the report's latency table)
+inference_autocast: auto   # bf16 only on a CPU/GPU with native bf16 where it times faster, else fp32 (6x slower emulated)
 channels_last: false

@@ -57,5 +57,5 @@ members: 1                 # one training, as the paper
 temporal_ensemble_m: 0.01  # w_i = exp(-m i), i = 0 oldest
 temporal_ensemble_mode: ensemble
 device: cpu
-inference_autocast: bfloat16  # fp32 at 480x640 is far slower than the 100 ms period on this CPU; bf16 + AMX fits
+inference_autocast: auto   # bf16 only on a CPU/GPU with native bf16 where it times faster, else fp32 (6x slower emulated)
 channels_last: true

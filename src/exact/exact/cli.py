@@ -1,4 +1,4 @@
-"""The ``exact`` command line: ``exact generate | figures | train | eval | model ...``.
+"""The ``exact`` command line: ``exact generate | figures | train | eval | export | model ...``.
 
 Each subcommand's module exposes ``add_arguments(parser)`` and ``run(args) -> int`` and stays light: the policy
 commands are command-line modules of their own (``exact.policy.training.cli``, ``exact.policy.eval.cli``) whose
@@ -18,6 +18,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     'train': ('exact.policy.training.cli',
               'train an ACT policy on episode bags (checkpoints, loss curve, metrics; DDP)'),
     'eval': ('exact.policy.eval.cli', 'evaluate a policy: paper protocol, closed loop, spectra, baselines, report'),
+    'export': ('exact.policy.export_cli', 'export a policy (every member) to ONNX + policy.json and check it '
+               'against torch'),
     'model': ('exact.workbench.cli', 'valve-model workbench: fit, compare, diagnose and report models on bags'),
 }
 

@@ -189,7 +189,7 @@ MEMBER_PREFIX = 'member_'
 def run_checkpoints(path: str | Path) -> list[Path]:
     """The checkpoint files a path stands for: a file itself; a run directory its ``checkpoint.pt`` (else
     ``best.pt``); a run of several members (``exact train --members``) every ``member_*/checkpoint.pt``, in
-    order (run together as one ``PolicyAverage``)."""
+    order (run together as one ``PolicyAverage``); an export directory (``exact export``) its ``member_*.pt``."""
     p = Path(path)
     if p.is_file():
         return [p]
@@ -198,6 +198,10 @@ def run_checkpoints(path: str | Path) -> list[Path]:
     for name in ('checkpoint.pt', 'best.pt'):
         if (p / name).is_file():
             return [p / name]
+    if (p / 'policy.json').is_file():  # an exact export directory: its members' weights-only checkpoints
+        from exact.policy.export import read_manifest
+
+        return [p / m['checkpoint'] for m in read_manifest(p)['members']]
     members = sorted((d for d in p.glob(MEMBER_PREFIX + '*') if d.is_dir()),
                      key=lambda d: (len(d.name), d.name))
     if members:

@@ -26,7 +26,7 @@ from exact.constants import ENSEMBLE_MODES, N_JOINTS
 STREAM_NAMES: tuple[str, ...] = ('camera', 'dig', 'dump')
 ACTION_MODES: tuple[str, ...] = ('valve', 'joint')
 NORM_TYPES: tuple[str, ...] = ('group', 'batch', 'frozen_batch')
-AUTOCAST_DTYPES: tuple[str, ...] = ('none', 'bfloat16')
+AUTOCAST_DTYPES: tuple[str, ...] = ('auto', 'none', 'bfloat16')
 ACTIVATIONS: tuple[str, ...] = ('relu', 'gelu')
 ACTION_LOSSES: tuple[str, ...] = ('l1', 'l2')
 
@@ -131,7 +131,9 @@ class PolicyConfig:
         temporal_ensemble_mode: 'ensemble' (query every step, average overlapping chunks) or 'off'
             (query every ``chunk_size`` steps and run each chunk open loop).
         device: torch device string of the model ('cpu', 'cuda', 'cuda:1', ...).
-        inference_autocast: 'none' (fp32) or 'bfloat16' (torch.autocast at inference; fast on CPUs with AMX).
+        inference_autocast: 'auto' (the default: bf16 only where the device computes it natively -- CPU flags
+            amx_bf16 / avx512_bf16, a CUDA device with bf16 -- and a timing at start finds it faster; fp32
+            elsewhere, ``exact.policy.runtime.resolve_autocast``), 'none' (fp32) or 'bfloat16' (torch.autocast).
         channels_last: Keep the backbone in channels-last memory format (``build_act`` and ``PolicyRunner``;
             faster convolutions on CPU, same results up to rounding).
     """
@@ -184,7 +186,7 @@ class PolicyConfig:
     temporal_ensemble_m: float = 0.01
     temporal_ensemble_mode: str = 'ensemble'
     device: str = 'cpu'
-    inference_autocast: str = 'none'
+    inference_autocast: str = 'auto'
     channels_last: bool = False
 
     def __post_init__(self) -> None:

@@ -8,12 +8,13 @@
 model when the ensembler needs a chunk (every step in 'ensemble' mode, every chunk_size steps in 'off' mode)
 and returns the action to execute now (action_dim,) and the chunk (chunk_size, action_dim), both in data units
 ([counts] for valve mode, [rad] for joint mode; not clamped: limits belong to the safety layer).
-The model runs under ``torch.no_grad()`` in eval mode, optionally with bf16 autocast and channels-last.
+The model runs on an engine of ``exact.policy.runtime`` (torch eager under ``no_grad`` with the numeric mode the
+machine runs fastest, or onnxruntime on an ONNX export); an exported policy directory (``exact export``) loads with
+``exact.policy.export.load_policy``, which also takes checkpoints and runs.
 """
 
 from __future__ import annotations
 
-import contextlib
 import time
 from collections.abc import Mapping
 from pathlib import Path
@@ -28,6 +29,7 @@ from exact.policy.execution import TemporalEnsembler
 from exact.policy.features import state_input
 from exact.policy.model.act import ACT
 from exact.policy.normalize import Normalizer, images_to_tensor, stack_streams
+from exact.policy.runtime import Engine, PolicyGraph, build_engine
 
 
 class PolicyStep(NamedTuple):
@@ -38,37 +40,53 @@ class PolicyStep(NamedTuple):
 
 
 class PolicyRunner:
-    """Runs an ACT model step by step.
+    """Runs an ACT policy step by step on one engine (``exact.policy.runtime``: torch eager or onnxruntime).
 
     Args:
-        model: Trained model; moved to ``device``, set to eval and to the memory format here (in place).
+        model: Trained model (moved to ``device`` and set to eval here, in place); None with ``engine``.
         normalizer: Statistics the model was trained with.
         ensembler: Temporal ensembler; default from the model config (``temporal_ensemble_m`` and ``_mode``).
         device: Torch device; default ``model.config.device``.
-        autocast: 'none' or 'bfloat16'; default ``model.config.inference_autocast``.
+        autocast: 'auto', 'none' or 'bfloat16'; default ``model.config.inference_autocast`` ('auto' is resolved
+            by ``exact.policy.runtime.resolve_autocast``; the choice and its reason are in ``numerics``).
         channels_last: Channels-last backbone; default ``model.config.channels_last``.
-        resize: Resize images of another size to the model's (area interpolation) instead of raising.
+        resize: Resize images of another size to the engine's input size (area interpolation) instead of raising.
+        backend: 'torch' (the reference) or 'onnxruntime' (the model exported in memory at construction).
+        input_size: (H, W) of the images the engine takes; a whole multiple of the model's size is area-resized
+            inside the graph (``PolicyGraph``). Default: the model's size.
+        threads: onnxruntime intra-op threads (torch uses ``torch.set_num_threads``).
+        engine: A ready engine instead of ``model`` (e.g. an exported policy, ``exact.policy.export``); then
+            ``config`` is required.
+        config: The policy configuration (default ``model.config``).
 
     Attributes:
+        numerics: (mode, reason) of the engine's numeric mode.
         last_forward_s: Duration of the last model forward pass [s] (None before the first).
         forward_times_s: All forward durations since construction [s].
         last_queried: Whether the last ``step`` ran the model.
     """
 
-    def __init__(self, model: ACT, normalizer: Normalizer, ensembler: TemporalEnsembler | None = None,
+    def __init__(self, model: ACT | None, normalizer: Normalizer, ensembler: TemporalEnsembler | None = None,
                  device: str | None = None, autocast: str | None = None, channels_last: bool | None = None,
-                 resize: bool = False) -> None:
-        config = model.config
+                 resize: bool = False, backend: str = 'torch', input_size: tuple[int, int] | None = None,
+                 threads: int | None = None, engine: Engine | None = None,
+                 config: PolicyConfig | None = None) -> None:
+        if (model is None) == (engine is None):
+            raise ValueError('PolicyRunner: give a model or an engine (not both)')
+        config = config or model.config
         if normalizer.state_dim != config.state_input_dim or normalizer.action_dim != config.action_dim:
             raise ValueError(f'PolicyRunner: normalizer dims ({normalizer.state_dim}, {normalizer.action_dim}) do '
                              f'not match the model ({config.state_input_dim}, {config.action_dim})')
         self.config: PolicyConfig = config
         self.device = torch.device(device or config.device)
-        self.autocast = autocast or config.inference_autocast
-        if self.autocast not in ('none', 'bfloat16'):
-            raise ValueError(f'autocast: {self.autocast!r} is not one of [\'none\', \'bfloat16\']')
-        self.model = model.to(self.device).eval()
-        self.model.set_channels_last(config.channels_last if channels_last is None else channels_last)
+        self.model = model
+        if engine is None:
+            graph = PolicyGraph(model.eval(), input_size)
+            engine = build_engine(backend, graph, self.device, autocast or config.inference_autocast,
+                                  config.channels_last if channels_last is None else channels_last, threads)
+        self.engine = engine
+        self.input_hw = tuple(getattr(engine, 'input_hw', None) or input_size
+                              or (config.image_height, config.image_width))
         self.normalizer = normalizer
         self.ensembler = ensembler or TemporalEnsembler(config.chunk_size, config.temporal_ensemble_m,
                                                         config.temporal_ensemble_mode)
@@ -80,6 +98,15 @@ class PolicyRunner:
         self.forward_times_s: list[float] = []
         self.last_queried = False
         self._chunk: np.ndarray | None = None
+
+    @property
+    def numerics(self) -> tuple[str, str]:
+        """(numeric mode, why) of the engine, e.g. ('none', 'auto: fp32 (CPU has neither amx_bf16 ...)')."""
+        return self.engine.numerics, getattr(self.engine, 'reason', '')
+
+    @property
+    def autocast(self) -> str:
+        return self.engine.numerics
 
     @classmethod
     def from_checkpoint(cls, path: str | Path, expected: PolicyConfig | Mapping[str, Any] | None = None,
@@ -112,27 +139,21 @@ class PolicyRunner:
 
         ``decode=False``: in the action space the model averages in (``Normalizer.unstandardize_action``).
         """
-        cfg = self.config
-        joints = self._check_joints(joints)
-        frames = stack_streams(images, cfg.image_streams, cfg.image_height, cfg.image_width, self.resize)
-        x = self.normalizer.normalize_state(state_input(joints, cfg))  # joints (+ tip): exact.policy.features
-        state = torch.as_tensor(x, dtype=torch.float32)[None]  # (1, S)
-        pixels = images_to_tensor(frames)[None]  # (1, N, 3, H, W)
-        state, pixels = state.to(self.device), pixels.to(self.device)
-        if self.autocast == 'bfloat16':
-            ctx = torch.autocast(device_type=self.device.type, dtype=torch.bfloat16)
-        else:
-            ctx = contextlib.nullcontext()
-        self.model.eval()
+        state, pixels = self.graph_inputs(joints, images)
         start = time.perf_counter()
-        with torch.no_grad(), ctx:
-            chunk = self.model(state, pixels).actions  # (1, K, A) normalised, float32
-        if self.device.type == 'cuda':
-            torch.cuda.synchronize(self.device)
+        chunk = self.engine(state, pixels)  # (K, A) normalised
         self.last_forward_s = time.perf_counter() - start
         self.forward_times_s.append(self.last_forward_s)
-        chunk = self.normalizer.unstandardize_action(chunk[0].to('cpu', torch.float64).numpy())  # (K, A)
+        chunk = self.normalizer.unstandardize_action(chunk)  # (K, A)
         return self.normalizer.decode_action(chunk) if decode else chunk
+
+    def graph_inputs(self, joints: np.ndarray, images: Mapping[str, np.ndarray]) -> tuple[np.ndarray, torch.Tensor]:
+        """What the engine is fed: normalised state (1, S) float32 and images (1, N, 3, H, W) float32."""
+        cfg = self.config
+        joints = self._check_joints(joints)
+        frames = stack_streams(images, cfg.image_streams, *self.input_hw, self.resize)
+        x = self.normalizer.normalize_state(state_input(joints, cfg))  # joints (+ tip): exact.policy.features
+        return np.asarray(x, dtype=np.float32)[None], images_to_tensor(frames)[None]
 
     def _check_joints(self, joints: np.ndarray) -> np.ndarray:
         joints = np.asarray(joints, dtype=np.float64)
@@ -169,8 +190,9 @@ class PolicyAverage(PolicyRunner):
             if diffs:
                 raise ValueError(f'PolicyAverage: member {i} differs from member 0: ' + '; '.join(diffs))
         self.members = list(members)
-        super().__init__(first.model, first.normalizer, ensembler=ensembler, device=str(first.device),
-                         autocast=first.autocast, resize=first.resize)
+        super().__init__(None, first.normalizer, ensembler=ensembler, device=str(first.device), resize=first.resize,
+                         engine=first.engine, config=first.config)
+        self.model = first.model
 
     @classmethod
     def from_checkpoints(cls, paths: list[str | Path], expected: PolicyConfig | Mapping[str, Any] | None = None,

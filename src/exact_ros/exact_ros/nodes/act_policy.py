@@ -19,7 +19,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
@@ -28,9 +28,8 @@ from sensor_msgs.msg import CompressedImage, Image, JointState
 from exact.control.guard import GuardConfig, InputGuard, safe_action
 from exact.control.inputs import InputRefused, RefusalLog, check_joints, decode_checked
 from exact.machine.params import load_excavator
-from exact.policy.checkpoint import run_checkpoints
 from exact.policy.execution import parse_execution
-from exact.policy.inference import PolicyAverage, PolicyRunner
+from exact.policy.export import load_policy
 from exact_msgs.msg import ActionChunk, ValveCommand
 from exact_ros.convert import from_time, joint_state_msg, to_time, valve_msg
 from exact_ros.node_main import run_node
@@ -45,7 +44,13 @@ PARAMETERS: tuple[tuple[str, object, str, bool], ...] = (
     ('max_age_joints', 0.15, 'joint states older than this -> hold action [s]', True),
     ('max_age_images', 0.15, 'images older than this -> hold action [s]', True),
     ('guard_rate_hz', 50.0, 'input-age checks between control steps: a dropout -> hold action at once [Hz]', True),
-    ('threads', 1, 'torch CPU threads for inference (1 avoids oversubscribing the cores) [count]', True),
+    ('threads', 1, 'CPU threads for inference (torch and onnxruntime; 1 avoids oversubscribing the cores) [count]',
+     True),
+    ('backend', 'torch', "inference runtime: 'torch' (eager, the reference) or 'onnxruntime' (an exact export "
+     'directory as it is; a checkpoint is exported in memory at start)', True),
+    ('autocast', 'auto', "numeric mode of the torch backend: 'auto' (bf16 only where the CPU/GPU has it natively and "
+     "it times faster; the choice is logged), 'none' (fp32) or 'bfloat16'", True),
+    ('device', 'cpu', "torch device ('cpu', 'cuda', 'cuda:1'); onnxruntime runs on the CPU", True),
     ('trigger', 'timer', "'timer': a step every 1/rate_hz; 'joints': one step per joint state, once every image "
      'stamped at or after it has arrived (lockstep with a simulator, lower latency)', True),
     ('joints_topic', '/excavator/joint_states', 'measured joints (JointState)', True),
@@ -78,12 +83,10 @@ class ActPolicy(Node):
         import torch
 
         torch.set_num_threads(max(1, int(p['threads'])))
-        paths = [f for s in str(p['checkpoint']).split(',') if s.strip() for f in run_checkpoints(s.strip())]
         self.resize = bool(p['resize_images'])
-        if len(paths) > 1:
-            self.runner = PolicyAverage.from_checkpoints(paths, resize=self.resize)
-        else:
-            self.runner = PolicyRunner.from_checkpoint(paths[0], resize=self.resize)
+        self.runner = load_policy(str(p['checkpoint']), str(p['backend']), device=str(p['device']),
+                                  resize=self.resize, autocast=str(p['autocast']), threads=int(p['threads']))
+        self.backend = f"{p['backend']}, {self.runner.numerics[0]}"
         cfg = self.runner.config
         try:
             execution = parse_execution(p['execution'] or 'config')
@@ -115,6 +118,7 @@ class ActPolicy(Node):
             self._out = self.create_publisher(JointState, p['target_topic'], 10)
         self._chunk_pub = self.create_publisher(ActionChunk, p['chunk_topic'], 10)
         self._status_pub = self.create_publisher(DiagnosticStatus, '~/status', 10)
+        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self._was_fresh = False
         self._pending: float | None = None  # trigger 'joints': stamp of the joint state waiting for its images
         self._image_stamps: dict[str, float] = {}
@@ -124,8 +128,9 @@ class ActPolicy(Node):
         self.create_timer(1.0 / p['guard_rate_hz'], self._on_guard)
         self.create_timer(1.0, self._on_status)
         how = execution.describe(cfg.chunk_size, cfg.temporal_ensemble_m, cfg.temporal_ensemble_mode)
-        self.get_logger().info(f"{', '.join(map(str, paths))}: {self.mode} actions from {list(self.streams)} + joints, "
-                               f"chunk {cfg.chunk_size}, execution {how}, {p['rate_hz']} Hz")
+        self.get_logger().info(f"{p['checkpoint']}: {self.mode} actions from {list(self.streams)} + joints, "
+                               f"chunk {cfg.chunk_size}, execution {how}, {p['rate_hz']} Hz; backend {p['backend']}, "
+                               f'numerics {self.runner.numerics[0]} ({self.runner.numerics[1]})')
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
@@ -231,12 +236,17 @@ class ActPolicy(Node):
         kv = {**{k: str(v) for k, v in {**self.counters, **self.refusals.counters()}.items()},
               'refused_inputs': self.refusals.flags(),
               'step_ms_p50': f'{np.percentile(times, 50):.2f}' if len(times) else 'nan',
-              'step_ms_p99': f'{np.percentile(times, 99):.2f}' if len(times) else 'nan'}
+              'step_ms_p99': f'{np.percentile(times, 99):.2f}' if len(times) else 'nan', 'backend': self.backend}
         warn = self.refusals.bad or self.counters['deadline_overruns']
         msg = DiagnosticStatus(level=DiagnosticStatus.WARN if warn else DiagnosticStatus.OK, name='act_policy',
                                message=self._describe(self.guard.check(self._now())),
                                values=[KeyValue(key=k, value=v) for k, v in kv.items()])
         self._status_pub.publish(msg)
+        msg.name = f'{self.get_name()}: policy'
+        msg.hardware_id = 'act_policy'
+        array = DiagnosticArray(status=[msg])
+        array.header.stamp = to_time(self._now())
+        self._diag_pub.publish(array)
 
 
 def main(args=None) -> int:

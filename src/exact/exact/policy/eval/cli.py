@@ -54,6 +54,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--no-operator-reference', action='store_true', help='do not run the scripted operator '
                         'from the same start states')
     parser.add_argument('--device', help='torch device (default: cpu)')
+    parser.add_argument('--backend', choices=('torch', 'onnxruntime'), default='torch', help='inference runtime '
+                        '(default torch, the reference; onnxruntime exports each policy in memory first)')
+    parser.add_argument('--autocast', choices=('auto', 'none', 'bfloat16'), help='torch numeric mode (default: the '
+                        "checkpoint's inference_autocast; auto: bf16 only where the CPU/GPU has it natively and it "
+                        'times faster)')
     parser.add_argument('--threads', type=int, help='torch CPU threads (default: torch\'s; use 1 when other processes '
                         'share the cores: oversubscribed threads slow small models down up to 100x)')
     parser.add_argument('--no-progress', action='store_true', help='no progress bars')
@@ -74,7 +79,8 @@ def run(args: argparse.Namespace) -> int:
                            executions=args.execution, plant=args.plant, render_resolution=args.render_resolution,
                            lidar_beams=args.lidar_beams, jpeg_quality=args.jpeg_quality, max_steps=args.max_steps,
                            still_s=args.still_s, operator_reference=not args.no_operator_reference,
-                           device=args.device or 'cpu', threads=args.threads, progress=not args.no_progress)
+                           device=args.device or 'cpu', threads=args.threads, backend=args.backend,
+                           autocast=args.autocast, progress=not args.no_progress)
     except (BagError, CheckpointError, ConfigError, FileNotFoundError, ValueError) as exc:
         print(f'exact eval: {exc}', file=sys.stderr)
         return 1

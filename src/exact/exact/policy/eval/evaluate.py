@@ -102,6 +102,7 @@ class Row:
         checkpoint: The loaded checkpoint (the first member of an average).
         execution: How its chunks are executed.
         members: Further checkpoints averaged with ``checkpoint`` (``exact.policy.inference.PolicyAverage``).
+        runtime: Engine options of its runners (``PolicyRunner``'s ``backend``, ``threads``, ``autocast``).
     """
 
     name: str
@@ -109,6 +110,7 @@ class Row:
     checkpoint: Checkpoint
     execution: Execution
     members: tuple[Checkpoint, ...] = ()
+    runtime: dict[str, Any] = dataclasses.field(default_factory=dict)
 
     def runner(self, device: str | None = None) -> PolicyRunner:
         """A fresh ``PolicyRunner`` for this row (resizing images of another size, as the dataset does); a
@@ -116,11 +118,11 @@ class Row:
         cfg = self.checkpoint.config
         ensembler = self.execution.build(cfg.chunk_size, cfg.temporal_ensemble_m, cfg.temporal_ensemble_mode)
         if self.members:
-            runners = [PolicyRunner(c.model, c.normalizer, device=device, resize=True)
+            runners = [PolicyRunner(c.model, c.normalizer, device=device, resize=True, **self.runtime)
                        for c in (self.checkpoint, *self.members)]
             return PolicyAverage(runners, ensembler=ensembler)
         return PolicyRunner(self.checkpoint.model, self.checkpoint.normalizer, ensembler=ensembler, device=device,
-                            resize=True)
+                            resize=True, **self.runtime)
 
     def describe(self) -> str:
         cfg = self.checkpoint.config
@@ -191,7 +193,8 @@ def evaluate(checkpoint: str | Path | Sequence[str | Path], data: str | Path | S
              render_resolution: tuple[int, int] | None = None, lidar_beams: tuple[int, int] | None = None,
              jpeg_quality: int = 90, max_steps: int | None = None, still_s: float = 2.0,
              operator_reference: bool = True, device: str = 'cpu', threads: int | None = None,
-             report: bool = True, progress: bool = False) -> dict[str, Any]:
+             backend: str = 'torch', autocast: str | None = None, report: bool = True,
+             progress: bool = False) -> dict[str, Any]:
     """Evaluate a checkpoint on its data by both protocols; write the metrics JSON, figures and report.
 
     Args:
@@ -212,7 +215,9 @@ def evaluate(checkpoint: str | Path | Sequence[str | Path], data: str | Path | S
             (``ClosedLoopConfig``); render_resolution None: the recorded bags' image size.
         operator_reference: Also run the scripted operator from the same start states (no rendering).
         device: Torch device of the policies.
-        threads: torch CPU threads (None: leave torch's setting).
+        threads: torch CPU threads (None: leave torch's setting); onnxruntime's intra-op threads.
+        backend: Inference runtime of every row ('torch', the reference, or 'onnxruntime': each row's models are
+            exported in memory first); ``autocast``: the torch numeric mode (default: each checkpoint's).
         report: Write the figures and ``report.html``.
         progress: tqdm bars on stderr.
 
@@ -234,6 +239,8 @@ def evaluate(checkpoint: str | Path | Sequence[str | Path], data: str | Path | S
                                   jpeg_quality=jpeg_quality, max_steps=max_steps, still_s=still_s)
     rows = build_rows(policy, baselines=baselines, baseline_chunk1=baseline_chunk1, executions=executions,
                       device=device)
+    for row in rows:
+        row.runtime = {'backend': backend, 'threads': threads, 'autocast': autocast}
     held = load_held_out(data, policy, episode, valve_model)
     if closed_cfg.render_resolution is None:
         closed_cfg = dataclasses.replace(closed_cfg, render_resolution=held.recorded_size)

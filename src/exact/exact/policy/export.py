@@ -1,0 +1,282 @@
+"""Exported policies: every member as ONNX (and a weights-only checkpoint), plus ``policy.json`` with all that
+inference needs outside the graph; and one loader for exports, checkpoints and runs.
+
+    export_policy('runs/reach', 'params/policies/reach_cpu')         # RUN/member_* -> DIR/member_*.onnx + .pt
+    export_policy('runs/reach', 'out/', input_size=(480, 640))       # the resize to 96x128 inside the graph
+    check_export('params/policies/reach_cpu', bags=['bags/reach/episode_007'])   # torch vs onnxruntime
+    runner = load_policy('params/policies/reach_cpu', backend='onnxruntime')     # a PolicyRunner / PolicyAverage
+
+An export directory::
+
+    policy.json        format 'exact-policy-export-1'; inputs (state fields and normalisation, image streams,
+                       sizes and pixel normalisation), outputs (action space, valve decoding: dead zones,
+                       neutral, range), execution (temporal ensembling), members (files, normalisers, configs,
+                       training step, source revision), the exporting revision and the last check
+    member_<i>.onnx    the graph of ``exact.policy.runtime.PolicyGraph`` (normalised in, normalised chunk out)
+    member_<i>.pt      the member's weights-only checkpoint (no optimizer state): torch, the reference backend
+
+The graph's inputs are normalised (``(x - state_mean) / state_std``; ``(rgb / 255 - IMAGE_MEAN) / IMAGE_STD``),
+its output is the standardised action space; ``policy.json`` gives the numbers to go from and to data units, so a
+runtime without ExACT can use the files.
+"""
+
+from __future__ import annotations
+
+import datetime
+import json
+import os
+import shutil
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from exact.constants import JOINT_NAMES, NEUTRAL, VALVE_MAX, VALVE_MIN
+from exact.policy.checkpoint import CheckpointError, load_checkpoint, run_checkpoints, save_checkpoint, source_revision
+from exact.policy.config import PolicyConfig
+from exact.policy.inference import PolicyAverage, PolicyRunner
+from exact.policy.normalize import IMAGE_MEAN, IMAGE_STD, MIN_EFFECTIVE, Normalizer
+from exact.policy.runtime import BACKENDS, OPSET, OnnxEngine, PolicyGraph, onnx_bytes
+
+FORMAT = 'exact-policy-export-1'
+MANIFEST = 'policy.json'
+#: Largest torch-onnxruntime difference of an export that ``check_export`` accepts [normalised action units].
+CHECK_TOLERANCE = 1e-4
+
+
+def is_export(path: str | Path) -> bool:
+    """Whether ``path`` is an export directory (holds ``policy.json``)."""
+    return (Path(path) / MANIFEST).is_file()
+
+
+def export_policy(source: str | Path | Sequence[str | Path], out_dir: str | Path,
+                  input_size: tuple[int, int] | None = None, on_member: Callable[[int, int], None] | None = None
+                  ) -> dict[str, Any]:
+    """Export the checkpoints ``source`` stands for (a file, a run, a run of members, or a list) into ``out_dir``.
+
+    ``input_size``: (H, W) of the images the exported graph takes (a whole multiple of the model's size, resized
+    inside the graph); default the model's. ``on_member(i, n)`` is called before member i of n. Returns the
+    manifest (also written to ``out_dir/policy.json``).
+    """
+    paths = _checkpoint_paths(source)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    members = []
+    first: PolicyConfig | None = None
+    for i, path in enumerate(paths):
+        if on_member is not None:
+            on_member(i, len(paths))
+        ckpt = load_checkpoint(path, device='cpu')
+        if first is not None:
+            _check_member(first, ckpt.config, path)
+        first = first or ckpt.config
+        graph = PolicyGraph(ckpt.model, input_size)
+        (out / f'member_{i}.onnx').write_bytes(onnx_bytes(graph))
+        save_checkpoint(out / f'member_{i}.pt', ckpt.model, ckpt.normalizer, step=ckpt.step,
+                        extra={**ckpt.extra, 'exported_from': str(path)}, revision=ckpt.revision)
+        members.append({'onnx': f'member_{i}.onnx', 'checkpoint': f'member_{i}.pt', 'source': str(path),
+                        'step': ckpt.step, 'revision': ckpt.revision, 'normalizer': ckpt.normalizer.to_dict(),
+                        'config': ckpt.config.to_dict()})
+    manifest = _manifest(first, graph.input_hw, members)
+    _write_json(out / MANIFEST, manifest)
+    return manifest
+
+
+def _manifest(cfg: PolicyConfig, input_hw: tuple[int, int], members: list[dict]) -> dict[str, Any]:
+    dz = members[0]['normalizer'].get('action_dead_zone')
+    return {
+        'format': FORMAT,
+        'task_streams': list(cfg.image_streams),
+        'inputs': {
+            'state': {'name': 'state', 'shape': [1, cfg.state_input_dim],
+                      'fields': list(JOINT_NAMES) + (['tip_x', 'tip_y', 'tip_z'] if cfg.tip_input else []),
+                      'units': 'rad (tip: m, exact.policy.features)',
+                      'normalisation': '(x - state_mean) / state_std, per member'},
+            'images': {'name': 'images', 'shape': [1, cfg.num_streams, 3, *input_hw],
+                       'streams': list(cfg.image_streams),
+                       'input_height': input_hw[0], 'input_width': input_hw[1],
+                       'model_height': cfg.image_height, 'model_width': cfg.image_width,
+                       'resize': 'mean pooling inside the graph' if tuple(input_hw) != (cfg.image_height,
+                                                                                          cfg.image_width) else None,
+                       'layout': 'RGB, channels first', 'normalisation': '(rgb / 255 - image_mean) / image_std',
+                       'image_mean': list(IMAGE_MEAN), 'image_std': list(IMAGE_STD)}},
+        'outputs': {'actions': {'name': 'actions', 'shape': [1, cfg.chunk_size, cfg.action_dim],
+                                'space': 'standardised: a * action_std + action_mean per member, averaged over '
+                                         'members, then decoded',
+                                'action_mode': cfg.action_mode,
+                                'units': 'valve counts' if cfg.action_mode == 'valve' else 'rad'}},
+        'valve_decoding': None if dz is None else {
+            'dead_zone': dz, 'neutral': NEUTRAL, 'min': VALVE_MIN, 'max': VALVE_MAX,
+            'min_effective': MIN_EFFECTIVE,
+            'rule': 'u = clip(a, -1, 1); |u| < min_effective -> neutral; else clip(neutral + neutral * sign(u) * '
+                    '(dz + |u| (1 - dz)), min, max)'},
+        'execution': {'temporal_ensemble_mode': cfg.temporal_ensemble_mode,
+                      'temporal_ensemble_m': cfg.temporal_ensemble_m, 'chunk_size': cfg.chunk_size,
+                      'rate_hz': 10.0},
+        'members': members,
+        'onnx_opset': OPSET,
+        'torch': torch.__version__,
+        'source_revision': source_revision(),
+        'exported_at': datetime.datetime.now(datetime.UTC).isoformat(timespec='seconds'),
+    }
+
+
+def read_manifest(path: str | Path) -> dict[str, Any]:
+    """The ``policy.json`` of an export directory, checked; ``CheckpointError`` names the file and the field."""
+    file = Path(path) / MANIFEST
+    try:
+        data = json.loads(file.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise CheckpointError(f'{file}: cannot read the export manifest: {exc}') from exc
+    if not isinstance(data, dict) or data.get('format') != FORMAT:
+        found = data.get('format') if isinstance(data, dict) else type(data).__name__
+        raise CheckpointError(f'{file}: not an ExACT policy export (format {found!r}, expected {FORMAT!r})')
+    members = data.get('members')
+    if not isinstance(members, list) or not members:
+        raise CheckpointError(f'{file}: members: expected a non-empty list')
+    for i, m in enumerate(members):
+        for key in ('onnx', 'checkpoint', 'normalizer', 'config'):
+            if key not in m:
+                raise CheckpointError(f'{file}: members[{i}] lacks {key!r}')
+        for key in ('onnx', 'checkpoint'):
+            if not (Path(path) / m[key]).is_file():
+                raise CheckpointError(f'{file}: members[{i}].{key}: {Path(path) / m[key]} not found')
+    return data
+
+
+def load_policy(source: str | Path | Sequence[str | Path], backend: str = 'torch', *, device: str | None = None,
+                resize: bool = False, autocast: str | None = None, threads: int | None = None,
+                expected: PolicyConfig | Mapping[str, Any] | None = None) -> PolicyRunner:
+    """The policy ``source`` stands for, on ``backend``: an export directory, a checkpoint file, a run (or a run of
+    members), or several of those (comma-separated text or a list); several members run as one PolicyAverage.
+
+    An export on 'torch' loads its member checkpoints with the export's input size (the same graph the ONNX file
+    holds); a checkpoint or run on 'onnxruntime' is exported in memory first (seconds per member).
+    """
+    if backend not in BACKENDS:
+        raise ValueError(f'backend: {backend!r} is not one of {list(BACKENDS)}')
+    runners = []
+    for item in _split(source):
+        if is_export(item):
+            runners += _export_runners(Path(item), backend, device, resize, autocast, threads, expected)
+        else:
+            runners += [PolicyRunner.from_checkpoint(p, expected=expected, device=device, resize=resize,
+                                                     backend=backend, autocast=autocast, threads=threads)
+                        for p in run_checkpoints(item)]
+    return runners[0] if len(runners) == 1 else PolicyAverage(runners)
+
+
+def _export_runners(path: Path, backend: str, device, resize, autocast, threads, expected) -> list[PolicyRunner]:
+    manifest = read_manifest(path)
+    hw = (manifest['inputs']['images']['input_height'], manifest['inputs']['images']['input_width'])
+    out = []
+    for i, m in enumerate(manifest['members']):
+        where = f'{path / MANIFEST}:members[{i}]'
+        if backend == 'torch':
+            out.append(PolicyRunner.from_checkpoint(path / m['checkpoint'], expected=expected, device=device,
+                                                    resize=resize, autocast=autocast, input_size=hw))
+            continue
+        from exact.config import ConfigError
+        from exact.policy.checkpoint import check_compatible
+
+        try:
+            config = PolicyConfig.from_dict(m['config'], where=f'{where}.config')
+            normalizer = Normalizer.from_dict(m['normalizer'], where=f'{where}.normalizer')
+        except (ConfigError, ValueError) as exc:
+            raise CheckpointError(str(exc)) from exc
+        check_compatible(config, expected, path / m['onnx'])
+        engine = OnnxEngine(path / m['onnx'], threads, where=str(path / m['onnx']))
+        out.append(PolicyRunner(None, normalizer, resize=resize, engine=engine, config=config))
+    return out
+
+
+def check_export(path: str | Path, bags: Iterable[str | Path] = (), random_inputs: int = 8, steps: int = 20,
+                 threads: int | None = None, write: bool = True) -> dict[str, Any]:
+    """Run every member of the export on torch (its checkpoint) and onnxruntime (its ONNX file) on the same
+    inputs -- ``random_inputs`` random normalised ones and up to ``steps`` recorded steps of each bag -- and
+    report the largest difference of the normalised chunks (and of the decoded valve counts / joint targets).
+    With ``write`` the result is stored in ``policy.json`` under 'check'."""
+    path = Path(path)
+    manifest = read_manifest(path)
+    torch_runner = load_policy(path, 'torch', resize=True, autocast='none')
+    ort_runner = load_policy(path, 'onnxruntime', resize=True, threads=threads)
+    t_members = getattr(torch_runner, 'members', [torch_runner])
+    o_members = getattr(ort_runner, 'members', [ort_runner])
+    inputs = list(_random_inputs(t_members[0], random_inputs)) + list(_recorded_inputs(t_members[0], bags, steps))
+    worst, worst_decoded, recorded = 0.0, 0.0, 0
+    for kind, state, pixels, joints, images in inputs:
+        recorded += kind == 'recorded'
+        for t, o in zip(t_members, o_members, strict=True):
+            if kind == 'recorded':
+                state, pixels = t.graph_inputs(joints, images)
+            a, b = t.engine(state, pixels), o.engine(state, pixels)
+            worst = max(worst, float(np.max(np.abs(a - b))))
+            da = t.normalizer.decode_action(t.normalizer.unstandardize_action(a))
+            db = o.normalizer.decode_action(o.normalizer.unstandardize_action(b))
+            worst_decoded = max(worst_decoded, float(np.max(np.abs(da - db))))
+    result = {'members': len(t_members), 'random_inputs': random_inputs, 'recorded_steps': recorded,
+              'bags': [str(b) for b in bags], 'max_abs_diff_normalised': worst,
+              'max_abs_diff_decoded': worst_decoded, 'tolerance': CHECK_TOLERANCE, 'ok': worst <= CHECK_TOLERANCE,
+              'checked_at': datetime.datetime.now(datetime.UTC).isoformat(timespec='seconds')}
+    if write:
+        manifest['check'] = result
+        _write_json(path / MANIFEST, manifest)
+    return result
+
+
+def _random_inputs(runner: PolicyRunner, n: int):
+    cfg = runner.config
+    g = torch.Generator().manual_seed(1234)
+    for _ in range(n):
+        yield ('random', torch.randn(1, cfg.state_input_dim, generator=g).numpy(),
+               torch.randn(1, cfg.num_streams, 3, *runner.input_hw, generator=g), None, None)
+
+
+def _recorded_inputs(runner: PolicyRunner, bags: Iterable[str | Path], steps: int):
+    from exact.data import bagio, schema
+
+    streams = runner.config.image_streams
+    topics = [schema.JOINT_STATES, *(schema.IMAGE_TOPICS[s] for s in streams)]
+    for bag in bagio.bag_paths(list(bags)) if bags else []:
+        ep = bagio.load_episode(bag, topics=topics, require=topics)
+        for i in np.linspace(0, len(ep) - 1, min(steps, len(ep))).astype(int):
+            yield 'recorded', None, None, ep.joints[i], {s: ep.images[s][i] for s in streams}
+
+
+def _checkpoint_paths(source) -> list[Path]:
+    paths = [p for item in _split(source) for p in run_checkpoints(item)]
+    if not paths:
+        raise CheckpointError(f'{source}: no checkpoints')
+    return paths
+
+
+def _split(source) -> list[str]:
+    items = [source] if isinstance(source, (str, Path)) else list(source)
+    return [s.strip() for item in items for s in str(item).split(',') if s.strip()]
+
+
+def _check_member(first: PolicyConfig, config: PolicyConfig, path: Path) -> None:
+    from exact.policy.inference import AVERAGE_SHARED
+
+    diffs = [f'{f}: {getattr(first, f)!r} vs {getattr(config, f)!r}' for f in AVERAGE_SHARED
+             if getattr(first, f) != getattr(config, f)]
+    if diffs:
+        raise CheckpointError(f'{path}: differs from the first member: ' + '; '.join(diffs))
+
+
+def _write_json(path: Path, data: Mapping[str, Any]) -> None:
+    tmp = path.with_name(f'.{path.name}.tmp{os.getpid()}')
+    tmp.write_text(json.dumps(data, indent=2) + '\n')
+    os.replace(tmp, path)
+
+
+def copy_export(src: str | Path, dst: str | Path) -> None:
+    """Copy an export directory (the manifest and the files it names)."""
+    manifest = read_manifest(src)
+    Path(dst).mkdir(parents=True, exist_ok=True)
+    for m in manifest['members']:
+        for key in ('onnx', 'checkpoint'):
+            shutil.copy2(Path(src) / m[key], Path(dst) / m[key])
+    shutil.copy2(Path(src) / MANIFEST, Path(dst) / MANIFEST)
