@@ -1,5 +1,5 @@
 """Must-show on data with a hidden effect: delay, dead zone, saturation, asymmetry, flow sharing, joint-angle
-geometry; 3 random draws each.
+geometry, a fractional (sub-step) delay and oil-temperature dependence (issue 14); 3 random draws each.
 
 Each draw hides the effect with random parameters in the paper's linear plant, records a random identification
 session on the virtual excavator and diagnoses the linear model fitted to it (the workbench is not told).
@@ -13,7 +13,8 @@ import pytest
 from exact.workbench.scenarios import run_draw
 
 
-@pytest.mark.parametrize('effect', ['delay', 'dead_zone', 'saturation', 'asymmetry', 'flow_sharing', 'geometry'])
+@pytest.mark.parametrize('effect', ['delay', 'dead_zone', 'saturation', 'asymmetry', 'flow_sharing', 'geometry',
+                                    'fractional_delay', 'oil_temperature'])
 def test_hidden_effect_is_found_first_cuts_the_error_and_is_fitted(effect, tmp_path):
     results = [run_draw(effect, seed, workdir=tmp_path) for seed in (1000, 1001, 1002)]
     report = '\n'.join(r.line() for r in results)
@@ -25,6 +26,6 @@ def test_hidden_effect_is_found_first_cuts_the_error_and_is_fitted(effect, tmp_p
         for joint in ('swing', 'boom', 'stick', 'bucket'):
             jd = r.diagnosis.joint(joint)
             if joint in hidden.joints:
-                assert jd.missing.effect == effect and jd.missing.evidence.startswith(joint), report
+                assert jd.missing.effect == hidden.effect and jd.missing.evidence.startswith(joint), report
             else:  # the other joints have nothing missing
                 assert jd.missing is None, (joint, jd.verdict, report)

@@ -3,8 +3,8 @@
 A lumped heat balance of the oil (tank, hoses, cylinders), stepped with the control period dt::
 
     C dT/dt = P_idle + P_work - UA_tank (T - T_ambient) - P_cooler
-    P_work  = Q * p_loss,   Q = sum_j c_j |qdot_j|  [L/min]   (the flow the joints take, c_j from the plant's
-                                                               flow sharing when it has one)
+    P_work  = Q * p_loss,   Q = min(sum_j c_j |qdot_j|, pump)  [L/min]   (the flow the joints take, c_j from
+                                                               the plant's flow sharing when it has one)
 
 - ``P_idle``: heat of the running pump at idle (standby flow, pilot pump): a parked machine with the engine
   running warms up slowly, as real ones do.
@@ -47,6 +47,7 @@ class OilConfig:
         loss_bar: Pressure lost as heat on the delivered flow [bar].
         tank_kw_per_k: Heat lost by tank and hoses to the air [kW/K].
         cooler_kw: Most heat the cooler removes with the thermostat open [kW].
+        pump_lpm: The pump's largest delivery [L/min]: the flow heating the oil is at most this.
     """
 
     start_c: float = 50.0
@@ -57,12 +58,13 @@ class OilConfig:
     loss_bar: float = 60.0
     tank_kw_per_k: float = 0.1
     cooler_kw: float = 60.0
+    pump_lpm: float = 430.0
 
     def __post_init__(self) -> None:
         for name in ('start_c', 'ambient_c', 'thermostat_c'):
             if not -40.0 <= getattr(self, name) <= 150.0:
                 raise ValueError(f'{name}: {getattr(self, name)} degC outside [-40, 150]')
-        for name in ('heat_capacity_kj_per_k',):
+        for name in ('heat_capacity_kj_per_k', 'pump_lpm'):
             if not getattr(self, name) > 0:
                 raise ValueError(f'{name}: must be > 0, got {getattr(self, name)}')
         for name in ('idle_kw', 'loss_bar', 'tank_kw_per_k', 'cooler_kw'):
@@ -88,7 +90,7 @@ class OilTemperatureModel:
     def heat_kw(self, qdot: np.ndarray) -> float:
         """Heat put into the oil [kW] while the joints move at ``qdot`` (4,) [rad/s]: idle + work."""
         c = self.config
-        q_lpm = float(np.abs(np.asarray(qdot, dtype=float)) @ self.flow)
+        q_lpm = min(float(np.abs(np.asarray(qdot, dtype=float)) @ self.flow), c.pump_lpm)
         return c.idle_kw + q_lpm / 60000.0 * c.loss_bar * 1e5 / 1000.0
 
     def step(self, qdot: np.ndarray, dt: float) -> float:

@@ -397,7 +397,7 @@ def evidence(cand: Candidate, res: CandidateResult, jr: JointResidual, model: Va
                          f'to {t.values.max():.2f}: payload dependence')
     for signal in (n for n in cand.inputs if n != 'payload'):
         t = jr.test(signal)
-        if t is not None and len(t.values) and t.significant:
+        if t is not None and len(t.values):
             parts.append(f'{joint}: the residual depends on {signal}: measured/model speed ratio '
                          f'{t.values.min():.2f} to {t.values.max():.2f} over {_span(t)} '
                          f'({100 * t.r2:.0f}% of the residual power)')
@@ -455,7 +455,7 @@ def _candidate_list(model: ValveModel, ds: Dataset, extra: Sequence[str | Candid
             continue
         cands = [k for k in cands if k.cls is not c.cls] + [c]
     if only is not None:
-        known = {c.name for c in cands} | {c.term for c in cands}
+        known = {c.name for c in cands} | {c.term for c in cands} | set(skipped)
         bad = [o for o in only if o not in known]
         if bad:
             raise ConfigError(f'candidates: unknown {bad}; known: {sorted(c.name for c in cands)}')

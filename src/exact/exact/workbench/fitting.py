@@ -522,7 +522,7 @@ def fit_model(spec: str | ModelSpec | ValveModel, data: Dataset | SegmentSet, fi
     work = _whole_steps(work, names, data, given, fix)
     if polish:  # the same parameters on the integrated (position) error, what free runs are scored on
         work = refine(work, names, data, max_nfev=40, integrate=True).model
-    notes = _bound_notes(work, names)
+    notes = given_notes + _bound_notes(work, names)
     measurement = [e for e in src.effects if e.stage == 'measurement']
     final = _rebuilt(src, work.base, (*work.effects, *measurement),
                      src.description or f'fitted by exact model fit: {ms.text}')
