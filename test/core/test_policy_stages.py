@@ -87,7 +87,7 @@ def test_build_model_is_seeded_and_train_step_lowers_the_loss(bags):
     losses = []
     for step in range(8):
         torch.manual_seed(step)
-        loss, l1, kl = tr.train_step(a, batch, cfg, torch.device('cpu'))
+        loss, l1, kl = (tr.train_step(a, batch, cfg, torch.device("cpu"))[k] for k in ("loss", "l1", "kl"))
         assert all(math.isfinite(v) for v in (loss, l1, kl))
         losses.append(loss)
     assert losses[-1] < losses[0]

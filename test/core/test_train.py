@@ -198,4 +198,7 @@ def test_members_train_one_policy_per_seed_and_run_as_their_average(bags, config
     assert cli.main(['train', '--task', 'reach', '--data', str(bags), '--config', str(two), '--out',
                      str(tmp_path / 'one'), '--steps', '2', '--members', '1', '--threads', '1', '--no-progress']) == 0
     assert run_checkpoints(tmp_path / 'one') == [tmp_path / 'one' / 'checkpoint.pt']
-    assert load_checkpoint(files[0]).config.members == 1  # tiny config; cpu.yaml's members reach the checkpoint too
+    # what was run, not the file's: members 1 after --members 1 (the file says 2), 2 in each member of --members 2
+    assert load_policy_config(tmp_path / 'one' / 'config.yaml').members == 1
+    assert load_checkpoint(tmp_path / 'one' / 'checkpoint.pt').config.members == 1
+    assert load_checkpoint(files[0]).config.members == 2

@@ -2,6 +2,7 @@
 
     exact train --task reach --data bags/reach --config params/policy/cpu.yaml --out runs/reach
     exact train --task reach --data bags/reach --out runs/reach --resume runs/reach/checkpoint.pt --steps 6000
+    exact train --task reach --data bags/reach --config params/policy/cpu.yaml --out runs/lr3 --set lr=3e-4
     torchrun --nproc_per_node=2 -m exact.policy.training --task dig_dump --data bags/dig_dump \\
         --config params/policy/paper.yaml --out runs/dig_dump            # data-parallel (DDP), one GPU per process
 
@@ -14,16 +15,41 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import Any
+
+import yaml
 
 from exact.constants import TASKS
 
 
+def parse_set(item: str) -> tuple[str, Any]:
+    """``KEY=VALUE`` of ``--set`` -> (key, the value read as YAML, ``3e-4`` a float, ``[camera]`` a list)."""
+    key, sep, text = item.partition('=')
+    if not sep or not key.strip():
+        raise argparse.ArgumentTypeError(f'{item!r}: write KEY=VALUE, e.g. lr=3e-4')
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise argparse.ArgumentTypeError(f'{item!r}: the value is not YAML: {exc}') from exc
+    if isinstance(value, str):  # YAML 1.1 reads 3e-4 (no dot) as a string
+        try:
+            value = float(value)
+        except ValueError:
+            pass
+    return key.strip(), value
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``exact train``."""
+    parser.usage = ('exact train --task TASK --data DIR [DIR ...] --out RUN (--config FILE | --resume CKPT) '
+                    '[options]')
     parser.add_argument('--task', required=True, choices=TASKS, help='task of the episodes')
     parser.add_argument('--data', required=True, nargs='+', metavar='DIR', help='bags or directories of bags')
-    parser.add_argument('--config', metavar='FILE', help='policy YAML (params/policy/*.yaml); with --resume '
-                        'optional (the checkpoint\'s is used and must agree)')
+    parser.add_argument('--config', metavar='FILE', help='policy YAML (params/policy/*.yaml); required unless '
+                        '--resume (then the checkpoint\'s is used, and a given one must agree with it)')
+    parser.add_argument('--set', dest='overrides', action='append', type=parse_set, default=[],
+                        metavar='KEY=VALUE', help='set a field of the config (repeatable; the value is YAML: '
+                        '--set lr=3e-4 --set image_streams=[camera]); written to RUN/config.yaml')
     parser.add_argument('--out', required=True, metavar='RUN', help='run directory for checkpoints, plots, metrics')
     parser.add_argument('--steps', type=int, help='total optimisation steps (default: training_steps of the config)')
     parser.add_argument('--resume', metavar='CKPT', help='continue from this checkpoint (e.g. RUN/checkpoint.pt)')
@@ -38,6 +64,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         '<= 1000)')
     parser.add_argument('--checkpoint-every', type=int, metavar='N', help='write checkpoint.pt every N steps '
                         '(default: as --val-every)')
+    parser.add_argument('--keep-checkpoints', type=int, default=3, metavar='N', help='keep the last N of those in '
+                        'RUN/checkpoints/step_*.pt besides best.pt and checkpoint.pt (default 3; 0: none)')
+    parser.add_argument('--no-tensorboard', action='store_true', help='no TensorBoard event files (RUN/tensorboard; '
+                        'RUN/train_log.csv is always written)')
     parser.add_argument('--threads', type=int, help='torch CPU threads per process (default: cores / local '
                         'processes)')
     parser.add_argument('--tolerance', type=float, default=0.05, help='alignment tolerance of actions and frames '
@@ -56,11 +86,11 @@ def run(args: argparse.Namespace) -> int:
     from exact.config import ConfigError
     from exact.data.bagio import BagError
     from exact.policy.checkpoint import MEMBER_PREFIX, CheckpointError
-    from exact.policy.config import load_policy_config
-    from exact.policy.training.train import train
+    from exact.policy.training.train import apply_overrides, train
 
+    overrides = dict(args.overrides)
     try:
-        given = load_policy_config(args.config) if args.config is not None else None
+        given = apply_overrides(args.config, overrides) if args.config is not None else None
         members = args.members if args.members is not None else (
             given.members if given is not None and args.resume is None else 1)
         if members < 1:
@@ -70,6 +100,8 @@ def run(args: argparse.Namespace) -> int:
             print('exact train: --members with --resume: resume each RUN/member_i on its own (--members 1)',
                   file=sys.stderr)
             return 2
+        if args.resume is None:
+            overrides['members'] = members  # RUN/config.yaml records the trainings that were run
         seed0 = args.seed if args.seed is not None else (given.seed if given is not None else None)
         for i in range(members):
             out = Path(args.out) / f'{MEMBER_PREFIX}{i}' if members > 1 else args.out
@@ -78,10 +110,12 @@ def run(args: argparse.Namespace) -> int:
                            val_episode=args.val_episode, seed=seed, streams=args.streams,
                            action_mode=args.action_mode, val_every=args.val_every,
                            checkpoint_every=args.checkpoint_every, threads=args.threads, tolerance=args.tolerance,
-                           min_steps=args.min_steps, deterministic=args.deterministic, progress=not args.no_progress)
+                           min_steps=args.min_steps, deterministic=args.deterministic, progress=not args.no_progress,
+                           overrides=overrides, keep_checkpoints=args.keep_checkpoints,
+                           tensorboard=not args.no_tensorboard)
             if result.metrics.get('rank') == 0:
                 print(summary_line(result.metrics, result.out_dir, i, members, seed))
-    except (BagError, CheckpointError, ConfigError, ValueError) as exc:
+    except (BagError, CheckpointError, ConfigError, ValueError, OSError) as exc:
         print(f'exact train: {exc}', file=sys.stderr)
         return 1
     return 0

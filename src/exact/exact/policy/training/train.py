@@ -10,7 +10,9 @@ out and its validation L1 (normalised, z = 0, eval mode) is measured every ``--v
 the image streams and the action mode (``exact.policy.training.dataset.resolve_task_config``).
 
 RUN/ receives ``checkpoint.pt`` (latest: weights, optimizer state, step, loss history; resumable), ``best.pt``
-(lowest validation L1), ``loss_curve.png``, ``metrics.json`` and ``config.yaml`` (the configuration used).
+(lowest validation L1), ``checkpoints/step_*.pt`` (the last ``keep_checkpoints``), ``train_log.csv`` and
+``tensorboard/`` (every step's losses and learning rates, every validation: :mod:`exact.policy.training.log`),
+``loss_curve.png``, ``metrics.json`` and ``config.yaml`` (the configuration used, ``overrides`` applied).
 The log and ``metrics.json`` say which topic each episode's actions came from (``action_topics``,
 ``episode_action_topics``) and which bags had duplicated messages dropped (``duplicates_dropped``).
 
@@ -51,6 +53,7 @@ from torch.nn.parallel import DistributedDataParallel
 from torch.utils.data.distributed import DistributedSampler
 from tqdm import tqdm
 
+from exact.config import ConfigError
 from exact.jsonutil import json_safe
 from exact.policy.checkpoint import Checkpoint, CheckpointError, load_checkpoint, save_checkpoint, source_revision
 from exact.policy.config import PolicyConfig, load_policy_config, save_policy_config
@@ -66,6 +69,7 @@ from exact.policy.training.dataset import (
     resolve_task_config,
     split_episodes,
 )
+from exact.policy.training.log import TrainLog, keep_checkpoint
 
 #: Steps averaged for the "final" training losses of metrics.json.
 FINAL_WINDOW = 50
@@ -96,6 +100,8 @@ class RunPlan:
     val_every: int
     checkpoint_every: int
     resume: str | Path | None = None
+    keep_checkpoints: int = 3
+    tensorboard: bool = True
 
 
 @dataclasses.dataclass
@@ -192,7 +198,8 @@ def train(config: PolicyConfig | str | Path | None, task: str, data: str | Path 
           val_episode: str | None = None, seed: int | None = None, streams: Sequence[str] | None = None,
           action_mode: str | None = None, val_every: int | None = None, checkpoint_every: int | None = None,
           threads: int | None = None, tolerance: float = 0.05, min_steps: int | None = None,
-          deterministic: bool = False, progress: bool = True) -> TrainResult:
+          deterministic: bool = False, progress: bool = True, overrides: dict[str, Any] | None = None,
+          keep_checkpoints: int = 3, tensorboard: bool = True) -> TrainResult:
     """Train (or continue training) an ACT policy on the bags of ``data``; see the module docstring.
 
     Args:
@@ -213,11 +220,16 @@ def train(config: PolicyConfig | str | Path | None, task: str, data: str | Path 
         min_steps: Fewest steps per episode (default ``chunk_size``).
         deterministic: ``torch.use_deterministic_algorithms(True)`` (and cuDNN deterministic).
         progress: tqdm bars (rank 0 only).
+        overrides: Config fields set over the config's (``exact train --set lr=3e-4``); checked as the file's.
+        keep_checkpoints: How many of the latest periodic checkpoints stay in ``RUN/checkpoints`` (0: none).
+        tensorboard: Write TensorBoard event files besides ``train_log.csv``.
     """
     wall_start = time.perf_counter()
     out_dir = Path(out_dir)
     plan, ckpt = plan_run(config, task, out_dir, resume, steps=steps, seed=seed, streams=streams,
-                          action_mode=action_mode, val_every=val_every, checkpoint_every=checkpoint_every)
+                          action_mode=action_mode, val_every=val_every, checkpoint_every=checkpoint_every,
+                          overrides=overrides)
+    plan.keep_checkpoints, plan.tensorboard = int(keep_checkpoints), bool(tensorboard)
     dist_info = _init_distributed(plan.cfg)
     if dist_info.world > 1 and plan.cfg.device.startswith('cuda:'):
         plan.notes.append(f'device {plan.cfg.device} -> cuda (one GPU per process: cuda:{dist_info.local_rank})')
@@ -270,21 +282,24 @@ def _end_process_group() -> None:
 
 def plan_run(config: PolicyConfig | str | Path | None, task: str, out_dir: Path, resume: str | Path | None = None, *,
              steps: int | None = None, seed: int | None = None, streams: Sequence[str] | None = None,
-             action_mode: str | None = None, val_every: int | None = None,
-             checkpoint_every: int | None = None) -> tuple[RunPlan, Checkpoint | None]:
-    """The configuration stage: the config of the run (the task's streams and action mode, ``seed``, ``steps``),
-    its periods, and with ``resume`` the checkpoint, checked against what is given. -> (plan, checkpoint or None)."""
+             action_mode: str | None = None, val_every: int | None = None, checkpoint_every: int | None = None,
+             overrides: dict[str, Any] | None = None) -> tuple[RunPlan, Checkpoint | None]:
+    """The configuration stage: the config of the run (``overrides`` over the file's, the task's streams and
+    action mode, ``seed``, ``steps``), its periods, and with ``resume`` the checkpoint, checked against what is
+    given. -> (plan, checkpoint or None)."""
     check_task(task)
     ckpt = None
     if resume is not None:
         ckpt = load_checkpoint(resume, device='cpu')
+        if overrides:
+            config = apply_overrides(ckpt.config if config is None else config, overrides)
         cfg = _resume_config(ckpt, config, task, resume, seed=seed, streams=streams, action_mode=action_mode)
         notes = [f'resuming {resume} at step {ckpt.step}']
     else:
         if config is None:
             raise ValueError('train: config is required unless resuming')
         source = config if isinstance(config, PolicyConfig) else load_policy_config(config)
-        cfg, notes = resolve_task_config(source, task, streams, action_mode)
+        cfg, notes = resolve_task_config(apply_overrides(source, overrides or {}), task, streams, action_mode)
         if seed is not None:
             cfg = cfg.replace(seed=seed)
         if (out_dir / 'checkpoint.pt').exists():
@@ -302,6 +317,20 @@ def plan_run(config: PolicyConfig | str | Path | None, task: str, out_dir: Path,
     if val_every < 1 or checkpoint_every < 1:
         raise ValueError('val_every and checkpoint_every must be >= 1')
     return RunPlan(cfg, notes, start_step, total_steps, val_every, checkpoint_every, resume), ckpt
+
+
+def apply_overrides(cfg: PolicyConfig | str | Path, overrides: dict[str, Any]) -> PolicyConfig:
+    """``cfg`` (or the config file) with ``overrides`` (field -> value, YAML-typed: ``{'lr': 3e-4}``) set; a
+    ``ConfigError`` naming the field when it is unknown or its value does not fit."""
+    cfg = cfg if isinstance(cfg, PolicyConfig) else load_policy_config(cfg)
+    if not overrides:
+        return cfg
+    for key, value in overrides.items():  # one at a time: the error names the one that does not fit
+        try:
+            PolicyConfig.from_dict({**cfg.to_dict(), key: value}, where='')
+        except ConfigError as exc:
+            raise ConfigError(f'--set {key}={value!r}: {exc}') from exc
+    return PolicyConfig.from_dict({**cfg.to_dict(), **overrides}, where='--set')
 
 
 def setup_process(cfg: PolicyConfig, dist_info: _Dist, threads: int | None = None,
@@ -397,6 +426,8 @@ def train_loop(plan: RunPlan, data: TrainData, parts: ModelParts, history: Histo
     result = LoopResult(batch_size, 0.0, {})
     saved_step = plan.start_step
     parts.model.train()
+    log = TrainLog(files.out_dir, action_unit(data.val_set), plan.start_step, plan.tensorboard) \
+        if dist_info.main else None
     bar = tqdm(total=plan.total_steps, initial=plan.start_step, unit='step', desc=f'train {task}',
                disable=not progress, dynamic_ncols=True)
     try:
@@ -408,8 +439,10 @@ def train_loop(plan: RunPlan, data: TrainData, parts: ModelParts, history: Histo
                 epoch, order = e, list(sampler)
             batch = data.train_set.batch(order[j * batch_size:(j + 1) * batch_size])
             torch.manual_seed(step_seed(cfg.seed, step, dist_info.rank))
-            loss, l1, kl = train_step(parts, batch, cfg, device, dist_info.world)
-            result.step_time += time.perf_counter() - t0
+            terms = train_step(parts, batch, cfg, device, dist_info.world)
+            loss, l1, kl = terms['loss'], terms['l1'], terms['kl']
+            step_time = time.perf_counter() - t0
+            result.step_time += step_time
             done = step + 1
             for key, value in (('step', done), ('loss', loss), ('l1', l1), ('kl', kl)):
                 history.history[key].append(value)
@@ -417,18 +450,23 @@ def train_loop(plan: RunPlan, data: TrainData, parts: ModelParts, history: Histo
                 raise FloatingPointError(f'step {done}: loss {loss}, L1 {l1}, KL {kl} (lower lr, set '
                                          'grad_clip_norm)')
             if dist_info.main:
+                val = None
                 if done % plan.val_every == 0 or done == plan.total_steps:
-                    result.last_val = evaluate(parts.model, data.val_set, device, max(VAL_BATCH, cfg.batch_size))
+                    val = result.last_val = evaluate(parts.model, data.val_set, device,
+                                                     max(VAL_BATCH, cfg.batch_size))
                     history.val_history['step'].append(done)
-                    history.val_history['l1'].append(result.last_val['l1'])
-                    if result.last_val['l1'] < history.best_val:
-                        history.best_val, history.best_step = result.last_val['l1'], done
+                    history.val_history['l1'].append(val['l1'])
+                    if val['l1'] < history.best_val:
+                        history.best_val, history.best_step = val['l1'], done
                         files.save(files.best, parts.model, data, done, None, history)
+                log.step(done, terms, [g['lr'] for g in parts.optimizer.param_groups], step_time, val)
                 if done % plan.checkpoint_every == 0 or done == plan.total_steps:
                     files.save(files.checkpoint, parts.model, data, done, parts.optimizer, history)
+                    keep_checkpoint(files.checkpoint, done, plan.keep_checkpoints)
+                    log.flush()
                     saved_step = done
                     plot_loss_curve(files.out_dir / 'loss_curve.png', history.history, history.val_history, task,
-                                    cfg.kl_weight)
+                                    cfg.kl_weight, cfg.action_loss)
                 post = {'loss': f'{loss:.4f}', 'L1': f'{l1:.4f}', 'KL': f'{kl:.4f}'}
                 if history.val_history['l1']:
                     post['val'] = f'{history.val_history["l1"][-1]:.4f}'
@@ -443,13 +481,15 @@ def train_loop(plan: RunPlan, data: TrainData, parts: ModelParts, history: Histo
         raise
     finally:
         bar.close()
+        if log is not None:
+            log.close()
     return result
 
 
 def train_step(parts: ModelParts, batch: dict[str, torch.Tensor], cfg: PolicyConfig, device: torch.device,
-               world: int = 1) -> tuple[float, float, float]:
-    """One optimisation step on ``batch`` (augmented as configured; the caller seeds the generator) -> the loss, L1
-    and KL of the step (averaged over the ranks)."""
+               world: int = 1) -> dict[str, float]:
+    """One optimisation step on ``batch`` (augmented as configured; the caller seeds the generator) -> the terms of
+    the step's loss (averaged over the ranks): 'loss', 'l1', 'kl', and 'l2' on L2 runs (``ACT.loss``)."""
     state = batch['state'].to(device, non_blocking=True)
     images = images_to_tensor(batch['images'].to(device, non_blocking=True))  # (B, N, 3, H, W) float
     if cfg.augment_shift:
@@ -464,12 +504,12 @@ def train_step(parts: ModelParts, batch: dict[str, torch.Tensor], cfg: PolicyCon
     if cfg.grad_clip_norm > 0:
         torch.nn.utils.clip_grad_norm_(parts.model.parameters(), cfg.grad_clip_norm)
     parts.optimizer.step()
-    logged = torch.stack([terms['loss'].detach(), terms['l1'].detach(), terms['kl'].detach()]).float()
+    keys = [k for k in ('loss', 'l1', 'l2', 'kl') if k in terms]
+    logged = torch.stack([terms[k].detach() for k in keys]).float()
     if world > 1:
         dist.all_reduce(logged)
         logged /= world
-    loss, l1, kl = (float(v) for v in logged.cpu())
-    return loss, l1, kl
+    return dict(zip(keys, (float(v) for v in logged.cpu())))
 
 
 def train_metrics(plan: RunPlan, data: TrainData, parts: ModelParts, history: History, loop: LoopResult,
@@ -521,7 +561,7 @@ def evaluate(model: ACT, dataset: EpisodeDataset, device: torch.device | str,
     """Validation of ``model`` on ``dataset`` in eval mode with z = 0 (inference): masked L1 of the chunks.
 
     Returns 'l1' (normalised, the mean over all valid elements: the same quantity as the training L1),
-    'l1_per_joint' (per action dimension, in data units) and 'unit' ('counts' or 'rad').
+    'l1_per_joint' (per action dimension, in the unit the model learns: ``action_unit``) and 'unit'.
     """
     was_training = model.training
     model.eval()
@@ -540,18 +580,26 @@ def evaluate(model: ACT, dataset: EpisodeDataset, device: torch.device | str,
     per_dim = (sums / max(valid, 1)).numpy()  # normalised, (A,)
     return {'l1': float(per_dim.mean()),
             'l1_per_joint': (per_dim * dataset.normalizer.action_std).tolist(),
-            'unit': 'counts' if dataset.config.action_mode == 'valve' else 'rad'}
+            'unit': action_unit(dataset)}
+
+
+def action_unit(dataset: EpisodeDataset) -> str:
+    """The unit of the actions the model learns: 'rad' (joint targets), 'effective lever' (valve commands past the
+    dead zone, a fraction of full deflection: ``valve_dead_zone``) or 'counts' (raw valve commands)."""
+    if dataset.config.action_mode != 'valve':
+        return 'rad'
+    return 'effective lever' if dataset.normalizer.action_dead_zone is not None else 'counts'
 
 
 def plot_loss_curve(path: str | Path, history: dict[str, list], val_history: dict[str, list], title: str = '',
-                    kl_weight: float | None = None) -> Path:
-    """PNG of the training loss, L1, KL and the validation L1 against the step (matplotlib, no pyplot state)."""
+                    kl_weight: float | None = None, action_loss: str = 'l1') -> Path:
+    """PNG of the training loss (``action_loss`` + kl_weight KL), the L1, the KL and the validation L1 against the
+    step (matplotlib, no pyplot state)."""
     steps = np.asarray(history['step'])
     fig = Figure(figsize=(13, 3.6))
     axes = fig.subplots(1, 3)
-    beta = 'beta' if kl_weight is None else f'{kl_weight:g}'
-    for ax, key, label in ((axes[0], 'loss', f'loss = L1 + {beta} KL'), (axes[1], 'l1', 'L1 (normalised)'),
-                           (axes[2], 'kl', 'KL')):
+    titles = loss_curve_titles(kl_weight, action_loss)
+    for ax, key, label in zip(axes, ('loss', 'l1', 'kl'), titles):
         values = np.asarray(history[key], dtype=float)
         ax.plot(steps, values, lw=0.6, alpha=0.4, color='C0', label='train (per step)')
         if len(values) >= 20:
@@ -572,6 +620,14 @@ def plot_loss_curve(path: str | Path, history: dict[str, list], val_history: dic
     path = Path(path)
     fig.savefig(path, dpi=90)
     return path
+
+
+def loss_curve_titles(kl_weight: float | None = None, action_loss: str = 'l1') -> tuple[str, str, str]:
+    """Titles of the three panels of ``loss_curve.png``: the trained loss, the logged L1, the KL."""
+    beta = 'beta' if kl_weight is None else f'{kl_weight:g}'
+    recon = action_loss.upper()
+    return (f'loss = {recon} + {beta} KL',
+            'L1 of the normalised actions' + (' (logged; trained on L2)' if recon == 'L2' else ''), 'KL')
 
 
 def step_seed(seed: int, step: int, rank: int = 0) -> int:
@@ -674,6 +730,6 @@ def _available_cores() -> int:
 
 
 __all__ = ['FINAL_WINDOW', 'RESUME_MUTABLE', 'VAL_BATCH', 'History', 'LoopResult', 'ModelParts', 'RunFiles',
-           'RunPlan', 'TrainData', 'TrainResult', 'build_model', 'evaluate', 'load_data', 'plan_run',
-           'plot_loss_curve', 'setup_process', 'step_seed', 'train', 'train_loop', 'train_metrics', 'train_step',
-           'weight_digest']
+           'RunPlan', 'TrainData', 'TrainResult', 'action_unit', 'apply_overrides', 'build_model', 'evaluate',
+           'load_data', 'loss_curve_titles', 'plan_run', 'plot_loss_curve', 'setup_process', 'step_seed', 'train',
+           'train_loop', 'train_metrics', 'train_step', 'weight_digest']
