@@ -181,3 +181,42 @@ def test_the_shipped_layout_is_the_generated_one_and_names_served_topics():
     used = {t for t in topics if not t.startswith('/lib')}
     assert {schema.CAMERA_FRONT, schema.VALVE_CMD, schema.JOINT_STATES, ROBOT_DESCRIPTION} <= used
     assert used <= set(served), used - set(served)
+
+
+def test_a_client_connecting_late_still_gets_the_urdf_and_only_subscribed_topics():
+    from exact.data.msgdefs import typestore
+    from exact.io.liveview import LiveView
+
+    ts = typestore()
+    String = ts.types['std_msgs/msg/String']
+    view = LiveView(port=free_port())
+    client = None
+    try:
+        view.add_topic(ROBOT_DESCRIPTION, 'std_msgs/msg/String')
+        view.add_topic('/chatter', 'std_msgs/msg/String')
+        view.log(ROBOT_DESCRIPTION, bytes(ts.serialize_cdr(String(data='<robot name="x"/>'), 'std_msgs/msg/String')),
+                 1)
+        view.log('/chatter', bytes(ts.serialize_cdr(String(data='before'), 'std_msgs/msg/String')), 2)
+        client = FoxgloveClient(view.port, timeout=10)  # connects after both messages were relayed
+        got = []
+        t0 = time.monotonic()
+        while not got:
+            assert time.monotonic() - t0 < 20, client.channels
+            event = client.poll()
+            if event is None:
+                continue
+            kind, msg, sub = event
+            if kind == 'json' and msg['op'] == 'advertise':
+                for ch in msg['channels']:
+                    if ch['topic'] == ROBOT_DESCRIPTION:
+                        client.subscribe(ch)
+            elif kind == 'data':
+                got.append((client.subs[sub]['topic'], msg.data))
+        assert got == [(ROBOT_DESCRIPTION, '<robot name="x"/>')]  # resent to the late subscriber
+        assert view.topics == {ROBOT_DESCRIPTION: 'std_msgs/msg/String', '/chatter': 'std_msgs/msg/String'}
+        with pytest.raises(ValueError, match='not known'):
+            view.add_topic('/x', 'nope_msgs/msg/Nothing')
+    finally:
+        if client is not None:
+            client.close()
+        view.close()

@@ -54,9 +54,11 @@ def check_loopback(host: str) -> str:
 def ros2msg_schema(msgtype: str) -> bytes:
     """The ``ros2msg`` schema of ``msgtype`` ('pkg/msg/Type'): its definition and its dependencies' (ValueError if
     the type is unknown)."""
+    from rosbags.typesys import TypesysError
+
     try:
         text, _ = typestore().generate_msgdef(msgtype, ros_version=2)
-    except KeyError as exc:
+    except (KeyError, TypesysError) as exc:
         raise ValueError(f'message type {msgtype!r} is not known to the typestore') from exc
     return text.encode()
 
@@ -66,7 +68,13 @@ class LiveView:
 
     def __init__(self, host: str = LOOPBACK, port: int = 8765, name: str = 'ExACT live view') -> None:
         import foxglove
-        from foxglove.websocket import Capability  # noqa: F401  (checks the websocket extension is there)
+        from foxglove.websocket import ServerListener
+
+        class Listener(ServerListener):  # the protocol's defaults for every other callback
+            def on_subscribe(listener, client, channel) -> None:  # noqa: N805
+                """A new subscriber of a latched topic gets its last message."""
+                if channel.topic in LATCHED_TOPICS:
+                    self.resend_latched(channel.topic)
 
         self._fx = foxglove
         self.context = foxglove.Context()
@@ -75,7 +83,7 @@ class LiveView:
         self._lock = threading.Lock()
         self.messages = 0
         self.server = foxglove.start_server(name=name, host=check_loopback(host), port=int(port),
-                                            context=self.context, server_listener=_Listener(self))
+                                            context=self.context, server_listener=Listener())
         self.host = host
 
     @property
@@ -109,17 +117,6 @@ class LiveView:
 
     def close(self) -> None:
         self.server.stop()
-
-
-class _Listener:
-    """Foxglove server callbacks: a new subscriber of a latched topic gets its last message."""
-
-    def __init__(self, view: LiveView) -> None:
-        self.view = view
-
-    def on_subscribe(self, client, channel) -> None:
-        if channel.topic in LATCHED_TOPICS:
-            self.view.resend_latched(channel.topic)
 
 
 # ------------------------------------------------------------------------------------------------------- layout
