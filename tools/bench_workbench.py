@@ -10,7 +10,11 @@ joints) generated with the virtual excavator on the realistic plant (``exact.sim
 timed: loading the bags, ``fit`` of the linear model and ``diagnose`` with every candidate effect. Aim: fit +
 diagnose under 10 s.
 
-Must-show (``exact.workbench.scenarios``): for each hidden effect, N random draws of its parameters and of the
+The bags carry ``/excavator/oil_temperature`` (generated since issue 14): it is read as the signal
+``oil_temperature`` and diagnose tests it (and ``time``) and fits the oil-temperature candidate.
+
+Must-show (``exact.workbench.scenarios``): for each hidden effect (the six of the library, a fractional delay and
+an oil-temperature dependence), N random draws of its parameters and of the
 operator's commands (an identification session on the virtual excavator, paper_linear plant + sensor
 noise), diagnosed from the linear model; prints per draw and the rates: ranked first, error cut >= 5x, fitted
 parameter within 10 %. Then two hidden effects on one joint found one per round, and paper_linear data
@@ -58,15 +62,20 @@ def bench(data: str | None) -> int:
             generate(task, out=out / task, render=False, progress=False, seed=2026)
         print(f'generated the Table I data (realistic plant) into {out} in {time.perf_counter() - t0:.1f} s')
         data = str(out)
+    from exact.data import bagio, schema
+    from exact.workbench.data import LoadOptions
+    from exact.workbench.scenarios import OIL_SIGNAL
+
     bags = sorted(p for p in Path(data).rglob('metadata.yaml'))
+    oil = all(schema.OIL_TEMPERATURE in bagio.bag_topics(p.parent) for p in bags)  # generated since issue 14
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter('ignore')
-        ds = load_dataset([p.parent for p in bags])
+        ds = load_dataset([p.parent for p in bags], LoadOptions(signals=(OIL_SIGNAL,) if oil else ()))
     t_load = time.perf_counter() - t0
     s = ds.summary()
     print(f'loaded {s["bags"]} bags, {ds.samples()} samples ({s["fit"]["samples"]} fit, {s["heldout"]["samples"]} '
-          f'held out) in {t_load:.2f} s')
+          f'held out), signals {list(ds.signals)}, in {t_load:.2f} s')
     t0, c0 = time.perf_counter(), time.process_time()
     fitted = fit_model('linear', ds)
     t_fit = time.perf_counter() - t0
@@ -77,7 +86,8 @@ def bench(data: str | None) -> int:
     n_cand = len({c.effect for jd in diag.joints for c in jd.candidates})
     print(diag.format())
     print()
-    print(f'fit (linear): {t_fit:.2f} s; diagnose with {n_cand} candidate effects x 4 joints: {t_diag:.2f} s; '
+    print(f'fit (linear): {t_fit:.2f} s; diagnose with {n_cand} candidate effects x 4 joints and signals '
+          f'{list(ds.signals)}: {t_diag:.2f} s; '
           f'fit + diagnose: {t_fit + t_diag:.2f} s (aim < 10 s; CPU time {c_all:.2f} s) on {cpu()}')
     if tmp is not None:
         import shutil
