@@ -21,6 +21,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     'export': ('exact.policy.export_cli', 'export a policy (every member) to ONNX + policy.json and check it '
                'against torch'),
     'model': ('exact.workbench.cli', 'valve-model workbench: fit, compare, diagnose and report models on bags'),
+    'dataset': ('exact.data.cli', 'export bags as a LeRobot dataset, or import one as bags'),
 }
 
 
