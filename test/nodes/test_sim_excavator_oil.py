@@ -17,7 +17,8 @@ def test_oil_temperature_is_published_with_every_joint_state():
         r.test.create_subscription(Temperature, r.topic(schema.OIL_TEMPERATURE), oil.append, RELIABLE)
         r.wait(lambda: r.node._oil_pub.get_subscription_count() > 0, 'the oil-temperature subscription')
         r.lockstep_valves(V, 6)
-        r.wait(lambda: len(oil) >= 6, 'an oil temperature per step')
+        last = bagio.stamp_seconds(r.joints[-1])
+        r.wait(lambda: oil and bagio.stamp_seconds(oil[-1]) == last, 'the last step\'s oil temperature')
         # the initial state may go out before the oil subscription matched; every step's state after it has both
         assert len(r.joints) == 7 and len(oil) in (6, 7)
         assert [bagio.stamp_seconds(m) for m in oil[-6:]] == [bagio.stamp_seconds(m) for m in r.joints[-6:]]
