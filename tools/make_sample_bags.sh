@@ -15,5 +15,6 @@ for task in reach dig_dump dig_dump_return; do
   rm -rf "bags/$task"
   mv "$tmp/$task/episode_000" "bags/$task"
   mv "$tmp/$task/generate.json" "bags/$task.generate.json"
+  sed -i "s#\"bag\": \"episode_000\"#\"bag\": \"$task\"#" "bags/$task.generate.json"  # the bag's new name
 done
 du -sh bags/*

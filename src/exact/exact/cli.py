@@ -41,7 +41,8 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
                 raise
             sub.add_parser(name, help=f'{help_text} (unavailable: {exc})')
             continue
-        p = sub.add_parser(name, help=help_text, description=(mod.__doc__ or help_text).strip().splitlines()[0])
+        first = (mod.__doc__ or help_text).strip().splitlines()[0]
+        p = sub.add_parser(name, help=help_text, description=first.replace('``', ''))  # no RST markup in --help
         mod.add_arguments(p)
         p.set_defaults(_module=mod)
     return parser

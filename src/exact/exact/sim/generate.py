@@ -133,18 +133,28 @@ def stats_table(task: str, results: list[EpisodeSummary]) -> str:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument('--task', required=True, choices=TASKS)
+    p.add_argument('--task', required=True, choices=TASKS, help='what the scripted operator demonstrates')
     p.add_argument('--episodes', type=int, default=None, help="episodes (default: the paper's Table I count)")
     p.add_argument('--out', required=True, help='output directory (one bag per episode)')
     p.add_argument('--plant', default=DEFAULT_PLANT, help=f'valve model: plant name or YAML (default {DEFAULT_PLANT})')
-    p.add_argument('--seed', type=int, default=0)
-    p.add_argument('--resolution', type=parse_resolution, default=(480, 640), help='camera/elevation HxW')
+    p.add_argument('--seed', type=int, default=0, help='seed of the episodes\' start states and operators '
+                   '(default 0; episode i draws its own seed from it)')
+    p.add_argument('--resolution', type=parse_resolution, default=(480, 640), metavar='HxW',
+                   help='camera and elevation image size (default 480x640, the paper\'s)')
     p.add_argument('--workers', type=int, default=min(2, os.cpu_count() or 1), help='processes (default 2)')
     p.add_argument('--lidar-every', type=int, default=10, help='record the point cloud every N steps (0: never)')
     p.add_argument('--lidar-beams', type=parse_resolution, default=None, metavar='CHANNELSxCOLUMNS',
                    help='LiDAR beams x azimuth samples (default: the sensors file, 128x1024)')
     p.add_argument('--no-render', action='store_true', help='joints and valves only (model-fitting bags)')
     p.add_argument('--overwrite', action='store_true', help='replace episode bags already in --out')
+
+
+def _relative(bag: str | Path, out: str | Path) -> str:
+    """A bag's path as generate.json records it: relative to the file's folder (no temporary or home paths)."""
+    try:
+        return Path(bag).resolve().relative_to(Path(out).resolve()).as_posix()
+    except ValueError:
+        return Path(bag).name
 
 
 def run(args: argparse.Namespace) -> int:
@@ -156,8 +166,10 @@ def run(args: argparse.Namespace) -> int:
     failed = [r for r in results if not r.success]
     for r in failed:
         print(f'  episode {r.index} (seed {r.seed}) did not succeed: {r.detail}')
-    print(f'{len(results)} bags in {args.out}, {sum(r.steps for r in results)} steps, {wall:.1f} s')
+    n = len(results)
+    print(f"{n} bag{'s' if n != 1 else ''} in {args.out}, {sum(r.steps for r in results)} steps, {wall:.1f} s")
     meta = {'task': args.task, 'plant': args.plant, 'seed': args.seed, 'resolution': list(args.resolution),
-            'render': not args.no_render, 'wall_s': wall, 'episodes': [asdict(r) for r in results]}
+            'render': not args.no_render, 'wall_s': wall,
+            'episodes': [{**asdict(r), 'bag': _relative(r.bag, args.out)} for r in results]}
     (Path(args.out) / 'generate.json').write_text(json.dumps(meta, indent=1))
     return 0

@@ -259,7 +259,7 @@ class Diagnosis:
                     continue
                 mark = '*' if c.significant else ' '
                 lines.append(f'  {mark}{rank:2d}. {c.effect:<14s} {c.summary:<44s} free-run RMSE '
-                             f'{c.rmse_before:.4g} -> {c.rmse_after:.4g} rad ({100 * c.reduction:+.0f} %)')
+                             f'{c.rmse_before:.4g} -> {c.rmse_after:.4g} rad ({-100 * c.reduction:+.0f} %)')  # change
                 if c.significant and c.evidence:
                     lines.append(f'       {c.evidence}')
             for ne in jd.not_explained:
