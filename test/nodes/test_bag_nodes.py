@@ -161,12 +161,13 @@ def test_recorder_records_a_live_graph_that_load_episode_reads(tmp_path):
     assert subs[schema.JOINT_STATES] and subs[schema.VALVE_CMD]  # reliable publishers: reliable subscription
     assert not subs[schema.CAMERA_FRONT] and not subs[schema.ELEVATION_DIG]  # sensor QoS: best effort
     assert set(subs) == {schema.JOINT_STATES, schema.VALVE_CMD, schema.OIL_TEMPERATURE, schema.CAMERA_FRONT,
-                         schema.LIDAR_POINTS, schema.ELEVATION_DIG, schema.ELEVATION_DUMP}  # no publisher: none
+                         schema.LIDAR_POINTS, schema.ELEVATION_DIG, schema.ELEVATION_DUMP, schema.TF,
+                         schema.TF_STATIC}  # no publisher: no subscription
     assert subs[schema.OIL_TEMPERATURE]  # reliable
     ep = bagio.load_episode(out_bag, require=list(subs))
     assert len(ep) >= 15 and np.all(np.diff(ep.t) > 0)
     oil = bagio.read_bag(out_bag, [schema.OIL_TEMPERATURE])[schema.OIL_TEMPERATURE]
-    assert oil.msgtype == schema.TEMPERATURE_TYPE and len(oil) >= 15
+    assert oil.msgtype == schema.TEMPERATURE_TYPE and len(oil) >= 14  # (the last step's may be in flight)
     assert {m.temperature for m in oil.values} == {50.0}  # a warm machine: held at the thermostat
     assert ep.images['camera'][3].shape == (48, 64, 3) and ep.images['dig'][3].shape == (48, 64, 3)
     assert np.isfinite(ep.valve[:, 0]).mean() > 0.6  # the test's 10 Hz commands, not synchronised with the sim
