@@ -19,6 +19,13 @@ def test_latency_and_training_rate_measure_the_configuration():
     assert all(ms > 0 for ms in fwd['forward_ms'].values())
     step = benchmark.step_latency(CPU, (96, 128), 'none', False, steps=2, warmup=1)
     assert step['p99_ms'] >= step['p50_ms'] > 0 and step['parameters'] == fwd['parameters']
+    assert step['backend'] == 'torch' and step['numerics'] == 'none'
+    # onnxruntime, fed the paper's frames with the 5x area resize inside the graph, two members averaged
+    ort = benchmark.step_latency(CPU, (480, 640), 'none', False, steps=2, warmup=1, members=2, backend='onnxruntime',
+                                 graph_input=(480, 640), threads=1)
+    assert ort['backend'] == 'onnxruntime' and ort['parameters'] == 2 * fwd['parameters'] and ort['p50_ms'] > 0
+    bb = benchmark.backbone_batching(CPU.replace(image_streams=('camera', 'dig', 'dump')), repeats=1)
+    assert bb['streams'] == 3 and bb['batched_ms'] > 0 and bb['per_stream_ms'] > 0
     train = benchmark.train_rate(CPU, repeats=1, warmup=0)
     assert train['batch_size'] == CPU.batch_size and train['samples_per_s'] == CPU.batch_size / train['step_s']
 

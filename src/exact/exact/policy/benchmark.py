@@ -90,14 +90,21 @@ def forward_latency(config: PolicyConfig, repeats: int) -> dict:
 
 
 def step_latency(config: PolicyConfig, input_hw: tuple[int, int], autocast: str, channels_last: bool,
-                 steps: int, warmup: int = 3, members: int = 1) -> dict[str, float]:
-    """p50 / p99 of ``PolicyRunner.step`` fed ``input_hw`` frames [ms] (and of its forward alone, p50)."""
+                 steps: int, warmup: int = 3, members: int = 1, backend: str = 'torch',
+                 graph_input: tuple[int, int] | None = None, threads: int | None = None) -> dict[str, float]:
+    """p50 / p99 of ``PolicyRunner.step`` fed ``input_hw`` frames [ms] (and of its forward alone, p50).
+
+    ``backend``: 'torch' or 'onnxruntime' (the random model exported in memory first, not timed).
+    ``graph_input``: (H, W) the engine takes, resized to the model's size inside the graph (``PolicyGraph``);
+    default the model's size (frames of another size are resized before the engine, as the policy node does).
+    """
     torch.manual_seed(0)
     runners = [PolicyRunner(build_act(config.replace(channels_last=False)),
                             Normalizer.identity(config.state_input_dim, config.action_dim), autocast=autocast,
-                            channels_last=channels_last, resize=True) for _ in range(members)]
+                            channels_last=channels_last, resize=True, backend=backend, input_size=graph_input,
+                            threads=threads) for _ in range(members)]
     runner = runners[0] if members == 1 else PolicyAverage(runners)  # exact train --members: their average
-    model = runners[0].model
+    parameters = count_parameters(runners[0].model) * members
     rng = np.random.default_rng(0)
     frames = [{s: rng.integers(0, 256, size=(*input_hw, 3), dtype=np.uint8) for s in config.image_streams}
               for _ in range(4)]
@@ -114,7 +121,21 @@ def step_latency(config: PolicyConfig, input_hw: tuple[int, int], autocast: str,
     ms = 1e3 * np.asarray(times)
     return {'p50_ms': float(np.percentile(ms, 50)), 'p99_ms': float(np.percentile(ms, 99)),
             'forward_p50_ms': float(1e3 * np.median(runner.forward_times_s[warmup:])), 'steps': steps,
-            'parameters': count_parameters(model) * members}
+            'parameters': parameters, 'backend': backend,
+            'numerics': runner.numerics[0], 'numerics_reason': runner.numerics[1]}
+
+
+def backbone_batching(config: PolicyConfig, repeats: int) -> dict[str, float]:
+    """The backbone over every stream at once (B*N images, as ACT and LeRobot do, and as ``ACT`` runs it) against
+    one call per stream: median forward [ms] of each at batch 1 (random weights, fp32)."""
+    torch.manual_seed(0)
+    backbone = build_act(config.replace(channels_last=False)).backbone.eval()
+    images = torch.randn(config.num_streams, 3, config.image_height, config.image_width)
+    with torch.no_grad():
+        shared = median_time(lambda: backbone(images), repeats, warmup=1)
+        apart = median_time(lambda: [backbone(images[i:i + 1]) for i in range(config.num_streams)], repeats,
+                            warmup=1)
+    return {'batched_ms': 1e3 * shared, 'per_stream_ms': 1e3 * apart, 'streams': config.num_streams}
 
 
 def train_rate(config: PolicyConfig, repeats: int, warmup: int = 1) -> dict[str, float]:
