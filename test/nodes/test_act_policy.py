@@ -98,3 +98,46 @@ def test_several_checkpoints_run_averaged_with_the_execution_asked(checkpoint, t
         with pytest.raises(ValueError, match='parameter execution: .*unknown kind'):
             ActPolicy(context=ros.context, parameter_overrides=[
                 Parameter('checkpoint', value=str(checkpoint)), Parameter('execution', value='smooth')])
+
+
+def test_onnxruntime_backend_commands_what_torch_does_and_reports_on_diagnostics(checkpoint):
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    from exact.policy.inference import PolicyRunner
+    from exact_ros.convert import valve_values
+
+    reference = PolicyRunner.from_checkpoint(checkpoint, autocast='none')
+    with RosContext() as ros:
+        with pytest.raises(ValueError, match="backend: 'tensorrt'"):
+            ActPolicy(context=ros.context, parameter_overrides=[
+                Parameter('checkpoint', value=str(checkpoint)), Parameter('backend', value='tensorrt')])
+        node = ActPolicy(context=ros.context, parameter_overrides=[
+            Parameter('checkpoint', value=str(checkpoint)), Parameter('backend', value='onnxruntime'),
+            Parameter('trigger', value='joints'), Parameter('max_age_images', value=5.0),
+            Parameter('max_age_joints', value=5.0)])
+        ros.executor.add_node(node)
+        ros.nodes.append(node)
+        assert node.runner.engine.name == 'onnxruntime'
+        peer = ros.node('peer')
+        js_pub = peer.create_publisher(JointState, '/excavator/joint_states', 10)
+        cam_pub = peer.create_publisher(Image, '/camera/front/preprocessed', 10)
+        valves, diags = [], []
+        peer.create_subscription(ValveCommand, '/excavator/valve_cmd', valves.append, 10)
+        peer.create_subscription(DiagnosticArray, '/diagnostics', diags.append, 10)
+        ros.spin_until(lambda: js_pub.get_subscription_count() and cam_pub.get_subscription_count(), 20,
+                       'act_policy to subscribe')
+        img = np.random.default_rng(4).integers(0, 255, (32, 48, 3), dtype=np.uint8)
+        joints = [0.1, 0.2, 1.3, 0.5]
+        now = peer.get_clock().now().nanoseconds * 1e-9
+        cam_pub.publish(image_msg(img, now))
+        js_pub.publish(joint_state_msg(joints, now))  # trigger joints: one step once its image is in
+        cam_pub.publish(image_msg(img, now))
+        ros.spin_until(lambda: any(not np.all(valve_values(m) == NEUTRAL) for m in valves), 20, 'a policy command')
+        got = next(valve_values(m) for m in valves if not np.all(valve_values(m) == NEUTRAL))
+        reference.reset()
+        want = reference.step(np.array(joints), {'camera': img}).action
+        np.testing.assert_allclose(got, np.clip(np.round(want), 0, 16380), atol=1.0)
+        ros.spin_until(lambda: any(s.hardware_id == 'act_policy' for d in diags for s in d.status), 10,
+                       'act_policy on /diagnostics')
+        status = next(s for d in diags for s in d.status if s.hardware_id == 'act_policy')
+        assert {kv.key: kv.value for kv in status.values}['backend'] == 'onnxruntime, none'

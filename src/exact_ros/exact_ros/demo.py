@@ -2,9 +2,10 @@
 
     python -m exact_ros.demo [--checkpoint FILE | --retrain] [--seed S] [--max-steps N]
 
-1. A policy: the shipped checkpoint (``params/policies/reach_cpu.pt``), one given (a file or run directory), or
-   ``--retrain``: 8 reach demonstrations generated with the virtual excavator, then ``exact train`` with
-   ``params/policy/cpu.yaml`` (its 3 members, about 18 min on 2 cores).
+1. A policy: the shipped one (``params/policies/reach_cpu``, an ``exact export`` of the ``cpu.yaml`` reach recipe's
+   3 members), one given (an export, a checkpoint or a run directory), or ``--retrain``: 8 reach demonstrations
+   generated with the virtual excavator, then ``exact train`` with ``params/policy/cpu.yaml`` (its 3 members,
+   about 20 min on 2 idle cores). The policy runs on onnxruntime (``--backend torch``: the reference).
 2. The graph ``params/graphs/reach_sim.yaml`` comes up as processes (``exact_ros.bringup``): simulated excavator +
    CAN bridge (virtual bus), camera preprocessor, ACT policy; DDS on loopback only, a domain of its own.
 3. This process watches the joint states, valve commands and node status: a progress bar per control step, the
@@ -25,13 +26,15 @@ from pathlib import Path
 
 import numpy as np
 
-SHIPPED = 'params/policies/reach_cpu.pt'
+SHIPPED = 'params/policies/reach_cpu'
+#: The demo's start state: seed of a start no demonstration used, one the shipped policy succeeds from (README).
+DEFAULT_SEED = 2_000_001
 
 
 def ensure_policy(root: Path, args: argparse.Namespace) -> Path:
     if args.checkpoint:
         return Path(args.checkpoint)
-    if not args.retrain and (root / SHIPPED).is_file():
+    if not args.retrain and (root / SHIPPED / 'policy.json').is_file():
         return root / SHIPPED
     out = root / 'runs' / 'demo'
     print(f'[demo] training a reach policy into {out} (8 demonstrations, params/policy/cpu.yaml: 3 trainings of '
@@ -50,7 +53,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--checkpoint', help='policy checkpoint or run directory, e.g. an exact train --members run '
                     '(default: the shipped one)')
     ap.add_argument('--retrain', action='store_true', help='generate demonstrations and train a policy first')
-    ap.add_argument('--seed', type=int, default=2_000_001, help='start state (never seen in training)')
+    ap.add_argument('--seed', type=int, default=DEFAULT_SEED, help='start state (never seen in training; default '
+                    f'{DEFAULT_SEED})')
+    ap.add_argument('--backend', choices=('onnxruntime', 'torch'), default='onnxruntime', help='act_policy\'s '
+                    'inference runtime (default onnxruntime; torch is the reference)')
     ap.add_argument('--max-steps', type=int, default=600, help='step limit (10 Hz)')
     ap.add_argument('--domain', type=int, default=None, help='ROS_DOMAIN_ID (default: 150 + pid % 50)')
     args = ap.parse_args(argv)
@@ -80,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
     target = np.array([cone.x, cone.y, sim.terrain.cone_base_z + cone.height])
     overrides = {'machine': {'sim_excavator': {'initial_joints': [float(v) for v in q0], 'resolution': [h, w]}},
                  'camera': {'height': h, 'width': w},
-                 'policy': {'checkpoint': str(ckpt)}}
+                 'policy': {'checkpoint': str(ckpt), 'backend': args.backend}}
     specs = load_graph(root / 'params/graphs/reach_sim.yaml', overrides)
     print(f"[demo] ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']} (discovery LOCALHOST), policy {ckpt}, "
           f'start joints {np.round(q0, 3).tolist()}', flush=True)
@@ -99,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
               f'p99 {p99:.1f} ms = {p50 / 100:.2f} / {p99 / 100:.2f} of the 100 ms period')
     if result['policy']:
         d = result['policy']
-        print(f"[demo] policy step (inference + ensembling): p50 {d.get('step_ms_p50')} ms, "
+        print(f"[demo] policy step (inference + ensembling, {d.get('backend')}): p50 {d.get('step_ms_p50')} ms, "
               f"p99 {d.get('step_ms_p99')} ms; stale steps {d.get('stale_steps')}, "
               f"deadline overruns {d.get('deadline_overruns')}")
     print(f'[demo] node logs in {log_dir}')
