@@ -56,6 +56,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--device', help='torch device (default: cpu)')
     parser.add_argument('--backend', choices=('torch', 'onnxruntime'), default='torch', help='inference runtime '
                         '(default torch, the reference; onnxruntime exports each policy in memory first)')
+    parser.add_argument('--input-size', type=_resolution, metavar='HxW', help='frames the policy\'s graph takes, '
+                        "area-resized to the model's size inside it (e.g. 480x640 with --render-resolution 480x640 "
+                        'for a 96x128 policy); default the model\'s size')
     parser.add_argument('--autocast', choices=('auto', 'none', 'bfloat16'), help='torch numeric mode (default: the '
                         "checkpoint's inference_autocast; auto: bf16 only where the CPU/GPU has it natively and it "
                         'times faster)')
@@ -80,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
                            lidar_beams=args.lidar_beams, jpeg_quality=args.jpeg_quality, max_steps=args.max_steps,
                            still_s=args.still_s, operator_reference=not args.no_operator_reference,
                            device=args.device or 'cpu', threads=args.threads, backend=args.backend,
-                           autocast=args.autocast, progress=not args.no_progress)
+                           autocast=args.autocast, input_size=args.input_size, progress=not args.no_progress)
     except (BagError, CheckpointError, ConfigError, FileNotFoundError, ValueError) as exc:
         print(f'exact eval: {exc}', file=sys.stderr)
         return 1

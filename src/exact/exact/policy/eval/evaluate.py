@@ -193,7 +193,8 @@ def evaluate(checkpoint: str | Path | Sequence[str | Path], data: str | Path | S
              render_resolution: tuple[int, int] | None = None, lidar_beams: tuple[int, int] | None = None,
              jpeg_quality: int = 90, max_steps: int | None = None, still_s: float = 2.0,
              operator_reference: bool = True, device: str = 'cpu', threads: int | None = None,
-             backend: str = 'torch', autocast: str | None = None, report: bool = True,
+             backend: str = 'torch', autocast: str | None = None, input_size: tuple[int, int] | None = None,
+             report: bool = True,
              progress: bool = False) -> dict[str, Any]:
     """Evaluate a checkpoint on its data by both protocols; write the metrics JSON, figures and report.
 
@@ -217,7 +218,9 @@ def evaluate(checkpoint: str | Path | Sequence[str | Path], data: str | Path | S
         device: Torch device of the policies.
         threads: torch CPU threads (None: leave torch's setting); onnxruntime's intra-op threads.
         backend: Inference runtime of every row ('torch', the reference, or 'onnxruntime': each row's models are
-            exported in memory first); ``autocast``: the torch numeric mode (default: each checkpoint's).
+            exported in memory first); ``autocast``: the torch numeric mode (default: each checkpoint's);
+            ``input_size``: (H, W) of the frames the engine takes, area-resized to the model's size inside the
+            graph (``exact.policy.runtime.PolicyGraph``; frames of other sizes are resized to it first).
         report: Write the figures and ``report.html``.
         progress: tqdm bars on stderr.
 
@@ -240,7 +243,7 @@ def evaluate(checkpoint: str | Path | Sequence[str | Path], data: str | Path | S
     rows = build_rows(policy, baselines=baselines, baseline_chunk1=baseline_chunk1, executions=executions,
                       device=device)
     for row in rows:
-        row.runtime = {'backend': backend, 'threads': threads, 'autocast': autocast}
+        row.runtime = {'backend': backend, 'threads': threads, 'autocast': autocast, 'input_size': input_size}
     held = load_held_out(data, policy, episode, valve_model)
     if closed_cfg.render_resolution is None:
         closed_cfg = dataclasses.replace(closed_cfg, render_resolution=held.recorded_size)
