@@ -12,6 +12,8 @@ act_policy:
     backend: torch                    # torch (eager, the reference) | onnxruntime (an exact export directory, or a
                                       # checkpoint exported in memory at start)
     autocast: auto                    # torch numerics: auto (bf16 only on native bf16 hardware that times faster) | none | bfloat16
+    machine_model: ''                 # fitted valve model YAML of the machine (exact model fit / exact pretest): valve
+                                      # commands decoded for it; '' = the training plant's dead zones
     device: cpu                       # torch device: cpu | cuda | cuda:N (onnxruntime runs on the CPU)
     trigger: timer                    # timer (every 1/rate_hz) | joints (one step per joint state + its images)
     joints_topic: /excavator/joint_states

@@ -148,12 +148,15 @@ def read_manifest(path: str | Path) -> dict[str, Any]:
 
 def load_policy(source: str | Path | Sequence[str | Path], backend: str = 'torch', *, device: str | None = None,
                 resize: bool = False, autocast: str | None = None, threads: int | None = None,
-                expected: PolicyConfig | Mapping[str, Any] | None = None) -> PolicyRunner:
+                expected: PolicyConfig | Mapping[str, Any] | None = None,
+                machine_model: str | Path | None = None) -> PolicyRunner:
     """The policy ``source`` stands for, on ``backend``: an export directory, a checkpoint file, a run (or a run of
     members), or several of those (comma-separated text or a list); several members run as one PolicyAverage.
 
     An export on 'torch' loads its member checkpoints with the export's input size (the same graph the ONNX file
     holds); a checkpoint or run on 'onnxruntime' is exported in memory first (seconds per member).
+    ``machine_model``: a fitted valve model (YAML) of the machine: valve commands are decoded for it
+    (``exact.policy.decoding``); None or '': the training plant's decoding.
     """
     if backend not in BACKENDS:
         raise ValueError(f'backend: {backend!r} is not one of {list(BACKENDS)}')
@@ -165,7 +168,12 @@ def load_policy(source: str | Path | Sequence[str | Path], backend: str = 'torch
             runners += [PolicyRunner.from_checkpoint(p, expected=expected, device=device, resize=resize,
                                                      backend=backend, autocast=autocast, threads=threads)
                         for p in run_checkpoints(item)]
-    return runners[0] if len(runners) == 1 else PolicyAverage(runners)
+    runner = runners[0] if len(runners) == 1 else PolicyAverage(runners)
+    if machine_model:
+        from exact.policy.decoding import adapt_runner, machine_decoding
+
+        adapt_runner(runner, machine_decoding(machine_model, dead_zone=runner.config.valve_dead_zone))
+    return runner
 
 
 def _export_runners(path: Path, backend: str, device, resize, autocast, threads, expected) -> list[PolicyRunner]:

@@ -19,8 +19,8 @@ weights, which are not available here. The same constants are used for the camer
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
 from typing import Any, TypeVar
 
 import numpy as np
@@ -52,6 +52,9 @@ class Normalizer:
         action_dead_zone: (action_dim,) valve dead zones [fraction of full deflection, 0 <= d < 1], or None.
             Set: ``action_mean`` / ``action_std`` are statistics of the effective lever (see the module
             docstring), and the model's outputs are effective levers; None: of the raw actions.
+        valve_decoder: Valve counts for the training plant (..., A) -> counts for the machine at hand, applied last
+            by ``decode_action`` (``exact.policy.decoding.MachineDecoding``); None: the training plant's counts.
+            Not stored with the statistics.
     """
 
     state_mean: np.ndarray
@@ -59,6 +62,7 @@ class Normalizer:
     action_mean: np.ndarray
     action_std: np.ndarray
     action_dead_zone: np.ndarray | None = None
+    valve_decoder: Callable[[np.ndarray], np.ndarray] | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         if self.action_dead_zone is not None:
@@ -141,13 +145,15 @@ class Normalizer:
         return effective_lever(action, self.action_dead_zone)
 
     def decode_action(self, action: ArrayT) -> ArrayT:
-        """Action space -> data units: effective lever -> counts with a dead zone, else unchanged."""
-        if self.action_dead_zone is None:
+        """Action space -> data units: effective lever -> counts with a dead zone, else unchanged; then through
+        ``valve_decoder`` when one is set."""
+        if self.action_dead_zone is None and self.valve_decoder is None:
             return action
         if isinstance(action, torch.Tensor):
-            return torch.as_tensor(valve_counts(action.detach().cpu().double().numpy(), self.action_dead_zone),
-                                   dtype=action.dtype, device=action.device)
-        return valve_counts(action, self.action_dead_zone)
+            return torch.as_tensor(self.decode_action(action.detach().cpu().double().numpy()), dtype=action.dtype,
+                                   device=action.device)
+        counts = action if self.action_dead_zone is None else valve_counts(action, self.action_dead_zone)
+        return counts if self.valve_decoder is None else self.valve_decoder(counts)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain lists (for checkpoints and YAML); ``action_dead_zone`` only when set."""

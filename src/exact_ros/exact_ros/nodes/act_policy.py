@@ -50,6 +50,9 @@ PARAMETERS: tuple[tuple[str, object, str, bool], ...] = (
      'directory as it is; a checkpoint is exported in memory at start)', True),
     ('autocast', 'auto', "numeric mode of the torch backend: 'auto' (bf16 only where the CPU/GPU has it natively and "
      "it times faster; the choice is logged), 'none' (fp32) or 'bfloat16'", True),
+    ('machine_model', '', "fitted valve model (YAML, exact model fit) of the machine: valve commands decoded for "
+     "it, the same joint speeds as on the training plant (exact.policy.decoding); '' = the training plant's dead "
+     'zones', True),
     ('device', 'cpu', "torch device ('cpu', 'cuda', 'cuda:1'); onnxruntime runs on the CPU", True),
     ('trigger', 'timer', "'timer': a step every 1/rate_hz; 'joints': one step per joint state, once every image "
      'stamped at or after it has arrived (lockstep with a simulator, lower latency)', True),
@@ -85,7 +88,8 @@ class ActPolicy(Node):
         torch.set_num_threads(max(1, int(p['threads'])))
         self.resize = bool(p['resize_images'])
         self.runner = load_policy(str(p['checkpoint']), str(p['backend']), device=str(p['device']),
-                                  resize=self.resize, autocast=str(p['autocast']), threads=int(p['threads']))
+                                  resize=self.resize, autocast=str(p['autocast']), threads=int(p['threads']),
+                                  machine_model=str(p['machine_model']) or None)
         self.backend = f"{p['backend']}, {self.runner.numerics[0]}"
         cfg = self.runner.config
         try:
@@ -130,7 +134,8 @@ class ActPolicy(Node):
         how = execution.describe(cfg.chunk_size, cfg.temporal_ensemble_m, cfg.temporal_ensemble_mode)
         self.get_logger().info(f"{p['checkpoint']}: {self.mode} actions from {list(self.streams)} + joints, "
                                f"chunk {cfg.chunk_size}, execution {how}, {p['rate_hz']} Hz; backend {p['backend']}, "
-                               f'numerics {self.runner.numerics[0]} ({self.runner.numerics[1]})')
+                               f'numerics {self.runner.numerics[0]} ({self.runner.numerics[1]}); valve decoding for '
+                               f"{p['machine_model'] or 'the training plant'}")
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9

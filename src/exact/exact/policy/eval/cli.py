@@ -53,6 +53,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         'this long after moving [s] (default 2)')
     parser.add_argument('--no-operator-reference', action='store_true', help='do not run the scripted operator '
                         'from the same start states')
+    parser.add_argument('--machine-model', metavar='FILE', help='fitted valve model (YAML) of the machine: valve '
+                        'commands decoded for it (same speeds as on the training plant; exact.policy.decoding); '
+                        "default: the training plant's dead zones")
     parser.add_argument('--device', help='torch device (default: cpu)')
     parser.add_argument('--backend', choices=('torch', 'onnxruntime'), default='torch', help='inference runtime '
                         '(default torch, the reference; onnxruntime exports each policy in memory first)')
@@ -83,7 +86,8 @@ def run(args: argparse.Namespace) -> int:
                            lidar_beams=args.lidar_beams, jpeg_quality=args.jpeg_quality, max_steps=args.max_steps,
                            still_s=args.still_s, operator_reference=not args.no_operator_reference,
                            device=args.device or 'cpu', threads=args.threads, backend=args.backend,
-                           autocast=args.autocast, input_size=args.input_size, progress=not args.no_progress)
+                           autocast=args.autocast, input_size=args.input_size, machine_model=args.machine_model,
+                           progress=not args.no_progress)
     except (BagError, CheckpointError, ConfigError, FileNotFoundError, ValueError) as exc:
         print(f'exact eval: {exc}', file=sys.stderr)
         return 1

@@ -59,6 +59,7 @@ from exact.machine import kinematics
 from exact.machine.params import load_excavator
 from exact.policy.checkpoint import Checkpoint, CheckpointError, load_checkpoint, run_checkpoints
 from exact.policy.config import INPUT_FIELDS
+from exact.policy.decoding import MachineDecoding, adapt_runner, machine_decoding
 from exact.policy.eval import report as report_module
 from exact.policy.eval.metrics import (
     HF_CUTOFF_HZ,
@@ -111,6 +112,7 @@ class Row:
     execution: Execution
     members: tuple[Checkpoint, ...] = ()
     runtime: dict[str, Any] = dataclasses.field(default_factory=dict)
+    decoding: MachineDecoding | None = None  # valve commands decoded for another machine (exact.policy.decoding)
 
     def runner(self, device: str | None = None) -> PolicyRunner:
         """A fresh ``PolicyRunner`` for this row (resizing images of another size, as the dataset does); a
@@ -120,9 +122,9 @@ class Row:
         if self.members:
             runners = [PolicyRunner(c.model, c.normalizer, device=device, resize=True, **self.runtime)
                        for c in (self.checkpoint, *self.members)]
-            return PolicyAverage(runners, ensembler=ensembler)
-        return PolicyRunner(self.checkpoint.model, self.checkpoint.normalizer, ensembler=ensembler, device=device,
-                            resize=True, **self.runtime)
+            return adapt_runner(PolicyAverage(runners, ensembler=ensembler), self.decoding)
+        return adapt_runner(PolicyRunner(self.checkpoint.model, self.checkpoint.normalizer, ensembler=ensembler,
+                                         device=device, resize=True, **self.runtime), self.decoding)
 
     def describe(self) -> str:
         cfg = self.checkpoint.config
@@ -194,7 +196,7 @@ def evaluate(checkpoint: str | Path | Sequence[str | Path], data: str | Path | S
              jpeg_quality: int = 90, max_steps: int | None = None, still_s: float = 2.0,
              operator_reference: bool = True, device: str = 'cpu', threads: int | None = None,
              backend: str = 'torch', autocast: str | None = None, input_size: tuple[int, int] | None = None,
-             report: bool = True,
+             machine_model: str | Path | None = None, report: bool = True,
              progress: bool = False) -> dict[str, Any]:
     """Evaluate a checkpoint on its data by both protocols; write the metrics JSON, figures and report.
 
@@ -221,6 +223,8 @@ def evaluate(checkpoint: str | Path | Sequence[str | Path], data: str | Path | S
             exported in memory first); ``autocast``: the torch numeric mode (default: each checkpoint's);
             ``input_size``: (H, W) of the frames the engine takes, area-resized to the model's size inside the
             graph (``exact.policy.runtime.PolicyGraph``; frames of other sizes are resized to it first).
+        machine_model: Fitted valve model (YAML) of the machine: every valve row decodes its commands for it
+            (``exact.policy.decoding``; offline and closed loop); None: the training plant's decoding.
         report: Write the figures and ``report.html``.
         progress: tqdm bars on stderr.
 
@@ -242,8 +246,12 @@ def evaluate(checkpoint: str | Path | Sequence[str | Path], data: str | Path | S
                                   jpeg_quality=jpeg_quality, max_steps=max_steps, still_s=still_s)
     rows = build_rows(policy, baselines=baselines, baseline_chunk1=baseline_chunk1, executions=executions,
                       device=device)
+    decoding = None
+    if machine_model and policy.checkpoint.config.action_mode == 'valve':
+        decoding = machine_decoding(machine_model, dead_zone=policy.checkpoint.config.valve_dead_zone)
     for row in rows:
         row.runtime = {'backend': backend, 'threads': threads, 'autocast': autocast, 'input_size': input_size}
+        row.decoding = decoding if row.checkpoint.config.action_mode == 'valve' else None
     held = load_held_out(data, policy, episode, valve_model)
     if closed_cfg.render_resolution is None:
         closed_cfg = dataclasses.replace(closed_cfg, render_resolution=held.recorded_size)
@@ -251,6 +259,7 @@ def evaluate(checkpoint: str | Path | Sequence[str | Path], data: str | Path | S
     closed = run_closed_loop(rows, held, policy, closed_cfg, data, operator_reference=operator_reference,
                              device=device, progress=progress)
     metrics = assemble_metrics(policy, rows, held, offline_rows, closed.info)
+    metrics['machine_decoding'] = decoding.summary() if decoding is not None else None
     return write_outputs(out, metrics, offline, closed, held.machine, report=report, wall_start=wall)
 
 

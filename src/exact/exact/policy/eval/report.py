@@ -365,6 +365,10 @@ def write_html(path: str | Path, metrics: dict[str, Any], figure_dir: str | Path
                    f'[{unit}], chunk {m["chunk_size"]}'),
         ('offline integration', m['valve_model'] or 'joint targets: predicted target = next joint position'),
     ]
+    dec = m.get('machine_decoding')
+    if dec:
+        info.append(('valve decoding', f'for the machine model {dec["machine_model"]} (trained on '
+                                       f'{dec["training_plant"]}; dead zones {dec["machine_dead_zone"]})'))
     cfg = cl.get('config', {})
     if cfg.get('episodes'):
         starts = cl.get('start_states', {})

@@ -1,0 +1,177 @@
+"""Valve decoding for the machine at hand: the policy's valve commands re-mapped through a fitted valve model.
+
+A valve policy learns its actions on the plant that recorded the demonstrations (the training plant,
+``realistic``) and decodes them with that plant's dead zones (``valve_dead_zone`` of its config,
+``exact.policy.normalize.valve_counts``). On another machine the same counts give other speeds: a worn machine's
+wider dead zones swallow the small commands of the final approach, a stronger one overshoots. ``MachineDecoding``
+adapts the decoding without retraining: each command the policy would send to the training plant is replaced by
+the command that gives the same steady joint speed on the machine,
+
+    counts (training plant) -> steady speed v on the training plant -> counts giving v on the machine,
+
+both speed curves measured by ``exact.control.servo.ValveMap.probe`` (one joint at a time, constant command, no
+payload) on the training plant and on the machine's fitted model (``exact model fit``). This is the dead-zone
+inverse with the machine's dead zones and a speed scaling per joint, direction and lever position in one map; a
+speed beyond the machine's top speed gives full command. Delays and lags are not compensated (a static map
+cannot); the pretest (``exact.policy.pretest``) shows what they cost.
+
+    dec = machine_decoding('fitted.yaml')            # training plant: realistic
+    runner = adapt_runner(load_policy('runs/ship/export'), dec)
+
+The decoding is a table per joint and direction over the training command's lever fraction (``GRID`` points),
+read by linear interpolation: a step costs microseconds.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from exact.constants import JOINT_NAMES, N_JOINTS, NEUTRAL, VALVE_MAX, VALVE_MIN
+from exact.control.servo import ValveMap
+from exact.hydraulics import ValveModel, load_model, plant_path
+
+#: Plant the shipped policies were trained on (every demonstration so far).
+TRAINING_PLANT = 'realistic'
+#: Lever fractions at which the valve maps are probed (0.005 steps: the dead-zone edge to half a point).
+PROBE_FRACTIONS = np.linspace(0.0, 1.0, 201)
+#: Lever-fraction grid of the decoding table.
+GRID = np.linspace(0.0, 1.0, 1001)
+#: Speed below which a joint counts as not moving [rad/s].
+STILL = 1e-6
+
+
+def load_valve_model(spec: str | Path | ValveModel, what: str = 'machine_model') -> tuple[ValveModel, str]:
+    """A model YAML path or a shipped plant name -> (model, its path); a missing file is an error naming it."""
+    if isinstance(spec, ValveModel):
+        return spec, spec.name
+    p = Path(spec)
+    try:
+        path = p if p.is_file() else plant_path(str(spec))
+    except FileNotFoundError as exc:
+        raise FileNotFoundError(f'{what}: {exc}') from exc
+    return load_model(path), str(path)
+
+
+@dataclass(frozen=True)
+class MachineDecoding:
+    """Training-plant valve counts -> machine valve counts giving the same steady joint speed.
+
+    Attributes:
+        machine: Name/path of the machine's valve model.
+        training: Name/path of the training plant.
+        table_pos, table_neg: (4, G) machine counts for training lever fractions ``GRID`` above / below neutral.
+        training_dead_zone, machine_dead_zone: (4,) lever fraction where each joint starts to move (probed).
+        training_speed, machine_speed: (2, 4) |steady speed| at full command above / below neutral [rad/s].
+    """
+
+    machine: str
+    training: str
+    table_pos: np.ndarray
+    table_neg: np.ndarray
+    training_dead_zone: np.ndarray
+    machine_dead_zone: np.ndarray
+    training_speed: np.ndarray
+    machine_speed: np.ndarray
+
+    def __call__(self, counts: np.ndarray) -> np.ndarray:
+        """Valve counts (..., 4) meant for the training plant -> counts for the machine (same shape)."""
+        c = np.asarray(counts, dtype=np.float64)
+        if c.shape[-1:] != (N_JOINTS,):
+            raise ValueError(f'MachineDecoding: expected valve counts (..., {N_JOINTS}), got shape {c.shape}')
+        f = (np.clip(c, VALVE_MIN, VALVE_MAX) - NEUTRAL) / NEUTRAL
+        out = np.empty_like(f)
+        for j in range(N_JOINTS):
+            mag = np.abs(f[..., j])
+            pos = np.interp(mag, GRID, self.table_pos[j])
+            neg = np.interp(mag, GRID, self.table_neg[j])
+            out[..., j] = np.where(f[..., j] > 0, pos, np.where(f[..., j] < 0, neg, float(NEUTRAL)))
+        return out
+
+    def summary(self) -> dict[str, Any]:
+        """Plain data for reports: the two plants, their dead zones and top speeds per joint."""
+        def per_joint(a: np.ndarray) -> dict[str, float]:
+            return {n: round(float(v), 4) for n, v in zip(JOINT_NAMES, a)}
+
+        return {'machine_model': self.machine, 'training_plant': self.training,
+                'training_dead_zone': per_joint(self.training_dead_zone),
+                'machine_dead_zone': per_joint(self.machine_dead_zone),
+                'training_top_speed_rad_s': {'above_neutral': per_joint(self.training_speed[0]),
+                                             'below_neutral': per_joint(self.training_speed[1])},
+                'machine_top_speed_rad_s': {'above_neutral': per_joint(self.machine_speed[0]),
+                                            'below_neutral': per_joint(self.machine_speed[1])}}
+
+
+def _inverse(table: np.ndarray, fractions: np.ndarray, speed: np.ndarray) -> np.ndarray:
+    """Lever fractions at which a probed direction (F,) reaches |speed| (G,): the first fraction along its monotone
+    envelope, 1 (full) beyond its top speed, 0 for no speed."""
+    env = np.maximum.accumulate(np.abs(table))
+    start = max(int(np.argmax(env > STILL)) - 1, 0)
+    env, fr = env[start:], fractions[start:]
+    keep = np.concatenate([[True], np.diff(env) > 0])  # strictly increasing for interp (the saturated top dropped)
+    f = np.interp(speed, env[keep], fr[keep])
+    return np.where(speed <= STILL, 0.0, np.where(speed >= env[-1] * (1 - 1e-9), 1.0, f))
+
+
+def _table(train: ValveMap, machine: ValveMap, j: int, sign: float) -> np.ndarray:
+    """Machine counts (G,) for training lever fractions GRID in direction ``sign`` of joint ``j``."""
+    speed = np.interp(GRID, train.fractions, (train.speed_pos if sign > 0 else train.speed_neg)[j])  # signed
+    out = np.full(len(GRID), float(NEUTRAL))
+    for m_sign, m_table in ((1.0, machine.speed_pos[j]), (-1.0, machine.speed_neg[j])):
+        same_way = np.sign(m_table[-1]) * np.sign(speed) > 0  # this machine direction moves the joint that way
+        f = _inverse(m_table, machine.fractions, np.abs(speed))
+        out = np.where(same_way, NEUTRAL + m_sign * f * NEUTRAL, out)
+    return out
+
+
+def machine_decoding(machine_model: str | Path | ValveModel, training_plant: str | Path | ValveModel = TRAINING_PLANT,
+                     dead_zone: Sequence[float] | None = None) -> MachineDecoding:
+    """The decoding for ``machine_model`` (a fitted model YAML or plant) of a policy trained on ``training_plant``.
+
+    ``dead_zone``: the policy's ``valve_dead_zone``; when given it must agree with the training plant's probed
+    dead zones within 0.03 (else the training plant is not the one the policy was trained on: an error).
+    """
+    m_model, m_name = load_valve_model(machine_model, 'machine_model')
+    t_model, t_name = load_valve_model(training_plant, 'training_plant')
+    train = ValveMap.probe(t_model, fractions=PROBE_FRACTIONS)
+    machine = ValveMap.probe(m_model, fractions=PROBE_FRACTIONS)
+    if dead_zone is not None:
+        dz = np.asarray(dead_zone, dtype=np.float64)
+        if dz.shape != (N_JOINTS,) or np.any(np.abs(dz - train.dead_zone()) > 0.03):
+            raise ValueError(f'machine_model: the policy decodes with dead zones {np.round(dz, 3).tolist()}, the '
+                             f'training plant {t_name} has {np.round(train.dead_zone(), 3).tolist()}: give the plant '
+                             'the policy was trained on')
+    for name, vm in ((m_name, machine), (t_name, train)):
+        top = np.maximum(np.abs(vm.speed_pos[:, -1]), np.abs(vm.speed_neg[:, -1]))
+        if np.any(top <= STILL):
+            still = [JOINT_NAMES[j] for j in np.nonzero(top <= STILL)[0]]
+            raise ValueError(f'{name}: joints {still} do not move at full command; not a valve model of this machine')
+    pos = np.stack([_table(train, machine, j, 1.0) for j in range(N_JOINTS)])
+    neg = np.stack([_table(train, machine, j, -1.0) for j in range(N_JOINTS)])
+
+    def tops(vm: ValveMap) -> np.ndarray:
+        return np.abs(np.stack(vm.full_speed()))
+
+    return MachineDecoding(m_name, t_name, pos, neg, train.dead_zone(), machine.dead_zone(), tops(train),
+                           tops(machine))
+
+
+def adapt_runner(runner: Any, decoding: MachineDecoding | None) -> Any:
+    """``runner`` (a ``PolicyRunner`` / ``PolicyAverage`` of valve actions) decoding through ``decoding`` from now on
+    (in place; returned). None leaves it as it is."""
+    if decoding is None:
+        return runner
+    if runner.config.action_mode != 'valve':
+        raise ValueError(f'machine_model: only valve policies decode valve commands; this one outputs '
+                         f'{runner.config.action_mode!r} actions')
+    runner.normalizer = dataclasses.replace(runner.normalizer, valve_decoder=decoding)
+    return runner
+
+
+__all__ = ['GRID', 'PROBE_FRACTIONS', 'TRAINING_PLANT', 'MachineDecoding', 'adapt_runner', 'load_valve_model',
+           'machine_decoding']

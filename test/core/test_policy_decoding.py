@@ -1,0 +1,115 @@
+"""Valve decoding for another machine (exact.policy.decoding): the same joint speeds as on the training plant,
+through the Normalizer, a PolicyRunner, load_policy and exact eval's rows; bad input named."""
+
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+import pytest
+import torch
+
+from exact.constants import NEUTRAL
+from exact.control.servo import ValveMap
+from exact.hydraulics import load_plant, plant_path
+from exact.policy.checkpoint import save_checkpoint
+from exact.policy.config import PolicyConfig
+from exact.policy.decoding import PROBE_FRACTIONS, adapt_runner, machine_decoding
+from exact.policy.export import load_policy
+from exact.policy.model.act import build_act
+from exact.policy.normalize import Normalizer, effective_lever, valve_counts
+
+torch.set_num_threads(1)
+DZ = np.array([0.22, 0.15, 0.18, 0.20])  # cpu.yaml's valve_dead_zone (the realistic plant's)
+SMALL = dict(image_height=32, image_width=48, chunk_size=5, hidden_dim=32, num_heads=4, ff_dim=64, encoder_layers=1,
+             decoder_layers=1, cvae_encoder_layers=1, backbone_base_width=8, norm_groups=4,
+             backbone_blocks=(1, 1, 1, 1), dropout=0.0, valve_dead_zone=tuple(DZ), inference_autocast='none')
+
+
+@pytest.fixture(scope='module')
+def worn():
+    return machine_decoding('worn', dead_zone=DZ)
+
+
+def _speed(vm: ValveMap, counts: np.ndarray) -> np.ndarray:
+    """Steady speed (N, 4) of commands (N, 4) on a probed valve map."""
+    f = (counts - NEUTRAL) / NEUTRAL
+    out = np.zeros_like(f)
+    for j in range(4):
+        pos = np.interp(np.abs(f[:, j]), vm.fractions, vm.speed_pos[j])
+        neg = np.interp(np.abs(f[:, j]), vm.fractions, vm.speed_neg[j])
+        out[:, j] = np.where(f[:, j] > 0, pos, np.where(f[:, j] < 0, neg, 0.0))
+    return out
+
+
+def _levers() -> np.ndarray:
+    u = np.concatenate([np.linspace(-1, -0.002, 200), [0.0], np.linspace(0.002, 1, 200)])
+    return valve_counts(np.repeat(u[:, None], 4, axis=1), DZ)
+
+
+def test_on_the_training_plant_itself_the_decoding_keeps_the_commands():
+    same = machine_decoding('realistic', dead_zone=DZ)
+    c = _levers()
+    vm = ValveMap.probe(load_plant('realistic'), fractions=PROBE_FRACTIONS)
+    assert np.allclose(_speed(vm, same(c)), _speed(vm, c), atol=2e-3)
+    pos, neg = np.abs(np.stack(vm.full_speed()))
+    top = np.where(c > NEUTRAL, pos, neg)
+    moving = np.abs(_speed(vm, c)) < 0.97 * top  # below saturation: the same counts
+    assert np.max(np.abs(same(c) - c)[moving]) < 60
+    assert np.all(same(np.full((1, 4), float(NEUTRAL))) == NEUTRAL)
+
+
+def test_on_the_worn_machine_it_gives_the_training_speeds_and_crosses_the_wider_dead_zones(worn):
+    c = _levers()
+    train = ValveMap.probe(load_plant('realistic'), fractions=PROBE_FRACTIONS)
+    mach = ValveMap.probe(load_plant('worn'), fractions=PROBE_FRACTIONS)
+    want, raw, adapted = _speed(train, c), _speed(mach, c), _speed(mach, worn(c))
+    top = np.abs(np.stack(mach.full_speed())).min(axis=0)
+    reachable = np.abs(want) < 0.97 * top
+    assert np.max(np.abs(adapted - want)[reachable]) < 5e-3
+    assert np.max(np.abs(raw - want)[reachable]) > 0.05  # undecoded, the worn machine is measurably off
+    small = (np.abs(effective_lever(c, DZ)) > 0) & (np.abs(effective_lever(c, DZ)) < 0.05)
+    assert np.all(raw[small] == 0.0)  # the policy's small commands lie inside the worn dead zones ...
+    assert np.all(np.abs(adapted[small]) > 0.0)  # ... and move the joints once decoded for the machine
+    s = worn.summary()
+    assert s['machine_dead_zone']['boom'] == pytest.approx(0.20, abs=0.01)
+    assert s['training_dead_zone']['boom'] == pytest.approx(0.15, abs=0.01)
+
+
+def test_the_normalizer_decodes_through_it_in_numpy_and_torch_and_stores_nothing_of_it(worn):
+    rng = np.random.default_rng(0)
+    norm = Normalizer.fit([rng.normal(size=(30, 4))], [NEUTRAL + 3000 * rng.normal(size=(30, 4))], DZ)
+    u = np.array([[0.02, -0.3, 0.6, -0.01]])
+    plain = norm.decode_action(u)
+    adapted = Normalizer(**{k: getattr(norm, k) for k in ('state_mean', 'state_std', 'action_mean', 'action_std',
+                                                           'action_dead_zone')}, valve_decoder=worn)
+    assert np.allclose(adapted.decode_action(u), worn(plain))
+    assert np.allclose(adapted.decode_action(torch.tensor(u)).numpy(), worn(plain))
+    assert adapted.to_dict() == norm.to_dict()
+
+
+def test_load_policy_and_runners_decode_for_the_machine_model(tmp_path, worn):
+    torch.manual_seed(0)
+    cfg = PolicyConfig(**SMALL)
+    rng = np.random.default_rng(1)
+    norm = Normalizer.fit([rng.normal(size=(40, 4))], [NEUTRAL + 3000 * rng.normal(size=(40, 4))], DZ)
+    path = save_checkpoint(tmp_path / 'run' / 'checkpoint.pt', build_act(cfg), norm, extra={'task': 'reach'})
+    frames = {'camera': rng.integers(0, 256, (32, 48, 3), dtype=np.uint8)}
+    joints = np.array([0.1, 0.3, -1.2, -0.8])
+    plain = load_policy(tmp_path / 'run')
+    fitted = tmp_path / 'fitted.yaml'
+    shutil.copy(plant_path('worn'), fitted)  # as exact model fit would write it
+    adapted = load_policy(tmp_path / 'run', machine_model=str(fitted))
+    a0, chunk0 = plain.step(joints, frames)
+    a1, chunk1 = adapted.step(joints, frames)
+    assert np.allclose(a1, worn(a0[None])[0]) and np.allclose(chunk1, worn(chunk0))
+    assert not np.allclose(a0, a1)
+    with pytest.raises(FileNotFoundError, match='machine_model'):
+        load_policy(path, machine_model=str(tmp_path / 'missing.yaml'))
+    with pytest.raises(ValueError, match='training plant'):
+        machine_decoding('worn', training_plant='paper_linear', dead_zone=DZ)
+    joint_runner = load_policy(path)
+    object.__setattr__(joint_runner, 'config', PolicyConfig(**{**SMALL, 'valve_dead_zone': None,
+                                                               'action_mode': 'joint'}))
+    with pytest.raises(ValueError, match='only valve policies'):
+        adapt_runner(joint_runner, worn)
