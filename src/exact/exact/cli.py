@@ -20,6 +20,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     'eval': ('exact.policy.eval.cli', 'evaluate a policy: paper protocol, closed loop, spectra, baselines, report'),
     'export': ('exact.policy.export_cli', 'export a policy (every member) to ONNX + policy.json and check it '
                'against torch'),
+    'pretest': ('exact.policy.pretest.cli', 'pretest a policy against a machine from its bags: fit its valve model, '
+                'closed loop on it, predicted success, go / no-go'),
     'model': ('exact.workbench.cli', 'valve-model workbench: fit, compare, diagnose and report models on bags'),
     'dataset': ('exact.data.cli', 'export bags as a LeRobot dataset, or import one as bags'),
 }

@@ -1,0 +1,443 @@
+"""The offline pretest of a policy against one machine: fit the machine's valve model from its bags, run the
+policy closed loop on the fitted model in the virtual excavator, predict its success and decide go / no-go.
+
+    pretest('runs/ship/export', ['data/worn_sysid'], 'out/pretest_worn', PretestConfig(episodes=20, adapt=True))
+
+Stages, each timed (``steps_s`` in the result):
+
+1. ``load_policy``: the policy (a run, a run of members, an export directory), its task and inputs, as
+   ``exact eval`` loads it (``exact.policy.eval.evaluate.load_policy``; the same runners, so the pretest and an
+   evaluation on the machine run identical code).
+2. ``load_bags``: the machine's measurements, any bags with ``/excavator/valve_cmd`` and
+   ``/excavator/joint_states`` (an ``exact model excite`` session over the RC bridge, or ordinary work), read and
+   checked by the workbench (``exact.workbench.load_dataset``: 25 % of the episodes held out for scoring).
+3. ``fit``: the machine's valve model. With a spec (``linear+delay+dead_zone``, a model YAML) it is fitted once;
+   with ``auto`` the workbench builds it: ``STANDARD_SPEC`` fitted (round 0), then per round ``diagnose`` and the
+   fit of its suggestion, until nothing is missing, the held-out free-run error stops falling (< 1 %) or
+   ``rounds`` are done.
+   Written as ``fitted.yaml`` (and ``eq1.yaml``, Eq. 1 fitted to the same bags: the paper's model of the machine).
+4. ``closed_loop_*``: the policy in the virtual excavator from ``episodes`` start states (the seeds ``exact eval``
+   uses, 1_000_000 + i) on ``fitted`` (the prediction), on ``eq1`` (for comparison: what a pretest on the paper's
+   linear model would predict), with ``adapt`` also ``fitted_adapted`` (valve commands decoded for the fitted model,
+   ``exact.policy.decoding``, as ``act_policy -p machine_model:=fitted.yaml`` would run), and with ``truth`` (a
+   plant; validation only, a real pretest has no such thing) the machine itself, as it is and adapted.
+5. ``open_loop`` (with ``data``, the policy's demonstration bags): the paper's protocol on the held-out
+   demonstration, joints integrated by the published Eq. 1 and by the fitted model (``exact.policy.eval.protocols``).
+
+Prediction: successes / episodes by the task's criterion with the 95 % Wilson interval; the failure modes of the
+others (``failure_mode``); the decision ``go`` when the interval's lower end is at least ``threshold``, ``no-go``
+when its upper end is below it, else ``undecided`` (more episodes would decide; not a go).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import time
+from collections.abc import Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from exact.hydraulics import save_model
+from exact.jsonutil import json_safe
+from exact.operators.criteria import REACH_TOLERANCE
+from exact.policy.decoding import machine_decoding
+from exact.policy.eval.evaluate import (
+    Row,
+    closed_loop_metrics,
+    load_held_out,
+    load_policy,
+    offline_metrics,
+)
+from exact.policy.eval.metrics import wilson_interval
+from exact.policy.eval.protocols import ClosedLoop, ClosedLoopConfig, ClosedLoopEpisode, offline_protocol
+from exact.policy.execution import Execution
+
+FORMAT = 'exact-pretest-1'
+#: ``model`` value that lets the workbench build the model (diagnose rounds).
+AUTO = 'auto'
+#: Eq. 1, fitted: the paper's model structure.
+EQ1_SPEC = 'linear'
+#: Round 0 of ``AUTO``: the effects every excavator's valves show (``realistic.yaml``'s structure less payload, oil
+#: temperature and noise, which need signals). Starting from Eq. 1 instead, the diagnose rounds add one effect per
+#: joint a round and stalled at 0.44 rad swing free-run error on a worn machine's 120 s (this start: 0.03 rad).
+STANDARD_SPEC = 'linear+delay+lag+dead_zone+saturation+asymmetry+flow_sharing'
+#: A round must cut the mean held-out free-run error by this fraction to be kept.
+MIN_GAIN = 0.01
+RESULT_FILE = 'pretest.json'
+#: Failure modes (``failure_mode``) and what each means.
+MODES: dict[str, str] = {
+    'success': 'met the task criterion',
+    'overshot': 'came within the tolerance of the target but did not end there',
+    'stalled': 'stood still away from the target (commands inside the dead zones, or the policy stopped)',
+    'step_limit': 'still moving at the step limit without reaching the target',
+}
+
+
+@dataclass(frozen=True)
+class PretestConfig:
+    """Settings of a pretest.
+
+    Attributes:
+        model: Valve-model spec fitted to the bags, a model YAML used as given, or ``AUTO`` (diagnose rounds).
+        rounds: Most diagnose-and-fit rounds with ``AUTO``.
+        episodes: Closed-loop start states per row.
+        seed_base: Episode i starts from seed ``seed_base + i`` (``exact eval``'s default: the same starts).
+        threshold: Success rate the policy needs for a go.
+        adapt: Also run the policy decoded for the fitted model (``fitted_adapted``).
+        eq1: Also run on Eq. 1 fitted to the same bags (``eq1``).
+        truth: A plant to run as the machine itself (validation of the pretest; never part of a real one).
+        signals: Measured signals of the bags (``NAME=TOPIC[:FIELD]``, as ``exact model --signal``).
+        holdout: Fraction of the bags' episodes held out for scoring the models.
+        max_steps, still_s, render_resolution, jpeg_quality: closed-loop settings (``ClosedLoopConfig``);
+            render_resolution None: the recorded demonstrations' size with ``data``, else the policy's input size.
+        backend, threads, device: Inference (as ``exact eval``).
+    """
+
+    model: str = AUTO
+    rounds: int = 6
+    episodes: int = 20
+    seed_base: int = 1_000_000
+    threshold: float = 0.7
+    adapt: bool = False
+    eq1: bool = True
+    truth: str | None = None
+    signals: tuple[str, ...] = ()
+    holdout: float = 0.25
+    max_steps: int | None = None
+    still_s: float = 2.0
+    render_resolution: tuple[int, int] | None = None
+    jpeg_quality: int = 90
+    backend: str = 'torch'
+    threads: int | None = None
+    device: str = 'cpu'
+
+    def __post_init__(self) -> None:
+        if self.episodes < 1:
+            raise ValueError(f'episodes: must be >= 1, got {self.episodes}')
+        if self.rounds < 0:
+            raise ValueError(f'rounds: must be >= 0, got {self.rounds}')
+        if not 0.0 < self.threshold <= 1.0:
+            raise ValueError(f'threshold: a success rate in (0, 1], got {self.threshold}')
+        if not self.model:
+            raise ValueError(f"model: give a spec, a model YAML or {AUTO!r}")
+
+
+@dataclass
+class Timings:
+    """Wall time of each stage [s] (``with timings('fit'): ...``)."""
+
+    steps: dict[str, float] = field(default_factory=dict)
+
+    @contextmanager
+    def __call__(self, name: str):
+        start = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.steps[name] = self.steps.get(name, 0.0) + time.perf_counter() - start
+
+
+# ----------------------------------------------------------------------------------------------------------
+# the machine's valve model
+
+
+def load_measurements(bags: Sequence[str | Path], signals: Sequence[str] = (), holdout: float = 0.25) -> Any:
+    """The machine's bags as a workbench ``Dataset`` (checked; errors name the bag and topic)."""
+    from exact.workbench.data import LoadOptions, SignalSpec, load_dataset
+
+    return load_dataset(list(bags), LoadOptions(holdout=holdout, signals=tuple(SignalSpec.parse(s) for s in signals)))
+
+
+def heldout_rmse(model: Any, ds: Any) -> list[float]:
+    """Held-out free-run joint RMSE per joint [rad] (the workbench's score)."""
+    from exact.workbench import evaluate
+
+    return [float(v) for v in evaluate(model, ds.view('heldout')).free_run.rmse]
+
+
+def fit_machine(ds: Any, spec: str, rounds: int, out: Path, progress: bool = False) -> tuple[Path, list[dict]]:
+    """Fit the machine's model (module docstring, stage 3) -> (``out/fitted.yaml``, the rounds: spec, held-out
+    free-run RMSE per joint, seconds, the diagnosis' suggestion)."""
+    from exact.workbench import diagnose, fit_model
+
+    history: list[dict] = []
+
+    def fit(text: str, name: str) -> tuple[Path, float]:
+        start = time.perf_counter()
+        outcome = fit_model(text, ds)
+        path = out / f'{name}.yaml'
+        save_model(outcome.model, path)
+        rmse = heldout_rmse(outcome.model, ds)
+        history.append({'round': len(history), 'spec': text, 'file': str(path), 'heldout_rmse_rad': rmse,
+                        'fit_s': outcome.seconds, 'seconds': time.perf_counter() - start, 'notes': outcome.notes,
+                        'kept': True})
+        return path, float(np.mean(rmse))
+
+    if spec != AUTO:
+        path, _ = fit(spec, 'fitted')
+        return path, history
+    path, best = fit(STANDARD_SPEC, 'round0')
+    with tqdm(total=rounds, desc='fit (diagnose rounds)', unit='round', disable=not progress,
+              dynamic_ncols=True) as bar:
+        for r in range(1, rounds + 1):
+            start = time.perf_counter()
+            suggestion = diagnose(ds, str(path)).suggestion()
+            history[-1]['diagnose_s'] = time.perf_counter() - start
+            history[-1]['suggestion'] = suggestion
+            bar.update(1)
+            if suggestion is None:
+                break
+            new_path, score = fit(suggestion, f'round{r}')
+            bar.set_postfix(rmse=f'{score:.4f}')
+            if score > best * (1 - MIN_GAIN):
+                history[-1]['kept'] = False
+                break
+            path, best = new_path, score
+    shutil.copyfile(path, out / 'fitted.yaml')
+    return out / 'fitted.yaml', history
+
+
+# ----------------------------------------------------------------------------------------------------------
+# closed loop
+
+
+def failure_mode(task: str, ep: ClosedLoopEpisode, loop: ClosedLoop) -> str:
+    """How an episode ended (``MODES``), judged on ``loop``'s simulator right after the episode."""
+    if ep.success:
+        return 'success'
+    if task == 'reach':
+        cone, terrain = loop.sim.terrain.cone, loop.sim.terrain
+        target = np.array([cone.x, cone.y, terrain.cone_base_z + cone.height])
+        if float(np.min(np.linalg.norm(ep.tips - target, axis=1))) <= REACH_TOLERANCE:
+            return 'overshot'
+    return 'stalled' if ep.reason == 'still' else 'step_limit'
+
+
+def decide(successes: int, episodes: int, threshold: float) -> dict[str, Any]:
+    """Go / no-go from the 95 % Wilson interval of the success rate against ``threshold``."""
+    lo, hi = wilson_interval(successes, episodes)
+    if lo >= threshold:
+        decision, why = 'go', f'the 95 % interval [{lo:.2f}, {hi:.2f}] lies above {threshold:.2f}'
+    elif hi < threshold:
+        decision, why = 'no-go', f'the 95 % interval [{lo:.2f}, {hi:.2f}] lies below {threshold:.2f}'
+    else:
+        decision, why = 'undecided', (f'the 95 % interval [{lo:.2f}, {hi:.2f}] contains {threshold:.2f}: more '
+                                      'episodes would decide (not a go)')
+    return {'decision': decision, 'reason': why, 'successes': successes, 'episodes': episodes,
+            'success_rate': successes / episodes, 'success_ci95': [lo, hi], 'threshold': threshold}
+
+
+def run_row(policy: Any, row: Row, loop: ClosedLoop, device: str, progress: bool) -> tuple[list, dict]:
+    """One row's closed loop -> (episodes, metrics with the failure modes)."""
+    modes: list[str] = []
+    runner = row.runner(device)
+    eps = loop.run(runner, progress=progress, desc=f'closed loop {row.name}',
+                   on_episode=lambda ep: modes.append(failure_mode(policy.task, ep, loop)))
+    metrics = closed_loop_metrics(eps, [])
+    metrics['failure_modes'] = {m: modes.count(m) for m in MODES if modes.count(m)}
+    for detail, mode in zip(metrics['episodes_detail'], modes):
+        detail['mode'] = mode
+    return eps, metrics
+
+
+def closed_loop_rows(policy: Any, fitted: Path, eq1: Path | None, config: PretestConfig) -> list[tuple[Row, str]]:
+    """(row, plant) pairs of stage 4, in report order."""
+    ckpt = policy.checkpoint
+    decoding = None
+    if config.adapt:
+        if ckpt.config.action_mode != 'valve':
+            raise ValueError(f'adapt: the policy outputs {ckpt.config.action_mode!r} actions, not valve commands')
+        decoding = machine_decoding(fitted, dead_zone=ckpt.config.valve_dead_zone)
+    runtime = {'backend': config.backend, 'threads': config.threads, 'autocast': None, 'input_size': None}
+
+    def row(name: str, label: str, dec: Any = None) -> Row:
+        return Row(name, label, ckpt, Execution('config'), policy.members, dict(runtime), dec)
+
+    rows = [(row('fitted', 'fitted model (the prediction)'), str(fitted))]
+    if decoding is not None:
+        rows.append((row('fitted_adapted', 'fitted model, decoded for it', decoding), str(fitted)))
+    if eq1 is not None:
+        rows.append((row('eq1', 'Eq. 1 fitted (the paper\'s model)'), str(eq1)))
+    if config.truth:
+        rows.append((row('machine', f'the machine itself ({config.truth}; validation)'), config.truth))
+        if decoding is not None:
+            rows.append((row('machine_adapted', 'the machine, decoded for the fitted model', decoding),
+                         config.truth))
+    return rows
+
+
+def run_closed_loop(policy: Any, rows: list[tuple[Row, str]], config: PretestConfig, resolution: tuple[int, int],
+                    timings: Timings, progress: bool) -> tuple[dict, dict]:
+    """Every row of stage 4 -> (episodes by row, metrics by row)."""
+    cfg = policy.checkpoint.config
+    episodes, metrics = {}, {}
+    for row, plant in rows:
+        with timings(f'closed_loop_{row.name}'):
+            loop = ClosedLoop(policy.task, ClosedLoopConfig(
+                episodes=config.episodes, seed_base=config.seed_base, plant=plant, render_resolution=resolution,
+                jpeg_quality=config.jpeg_quality, max_steps=config.max_steps, still_s=config.still_s),
+                cfg.image_streams, cfg.action_mode, (cfg.image_height, cfg.image_width))
+            episodes[row.name], metrics[row.name] = run_row(policy, row, loop, config.device, progress)
+            metrics[row.name].update({'label': row.label, 'plant': plant,
+                                      'decoding': row.decoding.summary() if row.decoding is not None else None,
+                                      **decide(metrics[row.name]['successes'], config.episodes, config.threshold)})
+    return episodes, metrics
+
+
+# ----------------------------------------------------------------------------------------------------------
+# the paper's open-loop protocol
+
+
+def open_loop(policy: Any, data: Sequence[str | Path], fitted: Path, config: PretestConfig) -> tuple[dict, Any]:
+    """Stage 5: the held-out demonstration integrated by the published Eq. 1 and by the fitted model -> (metrics by
+    model, the held-out data)."""
+    out: dict[str, Any] = {}
+    held = None
+    for name, model in (('paper_eq1', 'paper_linear'), ('fitted', str(fitted))):
+        held = load_held_out(data, policy, None, model)
+        runner = Row('act', 'act', policy.checkpoint, Execution('config'), policy.members,
+                     {'backend': config.backend, 'threads': config.threads}).runner(config.device)
+        a = held.arrays
+        res = offline_protocol(runner, a.joints, a.actions, a.images, a.streams, held.action_mode,
+                               held.valve_model, held.machine, held.dt)
+        m = offline_metrics(res, policy.checkpoint.normalizer, held.machine)
+        keep = ('joint_rmse_rad', 'joint_rmse_mean_rad', 'reference_joint_rmse_mean_rad', 'tip_error_mean_m',
+                'tip_error_final_m', 'action_l1_normalised', 'steps')
+        out[name] = {k: m[k] for k in keep}
+        out[name].update({'valve_model': held.valve_model_name, 'episode': held.episode.name,
+                          'passes': bool(m['tip_error_final_m'] <= REACH_TOLERANCE)})
+    return out, held
+
+
+# ----------------------------------------------------------------------------------------------------------
+# the pretest
+
+
+def pretest(policy_source: str | Path | Sequence[str | Path], bags: Sequence[str | Path], out_dir: str | Path,
+            config: PretestConfig = PretestConfig(), data: Sequence[str | Path] | None = None,
+            task: str | None = None, progress: bool = False, report: bool = True) -> dict[str, Any]:
+    """Run the pretest (module docstring) -> the result, also written to ``out_dir/pretest.json`` (and
+    ``report.html`` with ``report``)."""
+    import torch
+
+    wall = time.perf_counter()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    timings = Timings()
+    if config.threads:
+        torch.set_num_threads(int(config.threads))
+    with timings('load_policy'):
+        policy = load_policy(policy_source, task, config.device)
+    with timings('load_bags'):
+        ds = load_measurements(bags, config.signals, config.holdout)
+    with timings('fit'):
+        fitted, history = fit_machine(ds, config.model, config.rounds, out, progress)
+    eq1 = None
+    if config.eq1:
+        with timings('fit_eq1'):
+            eq1 = _eq1(history, ds, out)
+    offline, held = {}, None
+    if data:
+        with timings('open_loop'):
+            offline, held = open_loop(policy, data, fitted, config)
+    cfg = policy.checkpoint.config
+    resolution = config.render_resolution or (held.recorded_size if held is not None
+                                              else (cfg.image_height, cfg.image_width))
+    rows = closed_loop_rows(policy, fitted, eq1, config)
+    episodes, closed = run_closed_loop(policy, rows, config, tuple(resolution), timings, progress)
+    result = _assemble(policy, bags, ds, fitted, eq1, history, closed, offline, config, resolution)
+    result['steps_s'] = timings.steps
+    result['wall_time_s'] = time.perf_counter() - wall
+    result = json_safe(result)
+    result['files'] = {'result': str(out / RESULT_FILE), 'fitted_model': str(fitted)}
+    if report:
+        from exact.policy.pretest.report import write_html
+
+        with timings('report'):
+            result['files']['report'] = str(write_html(out / 'report.html', result, episodes))
+        result['steps_s'] = timings.steps
+    (out / RESULT_FILE).write_text(json.dumps(result, indent=2) + '\n')
+    return result
+
+
+def _eq1(history: list[dict], ds: Any, out: Path) -> Path:
+    """Eq. 1 fitted to the bags (the round of a spec that is Eq. 1 itself is reused)."""
+    from exact.workbench import fit_model
+
+    if history and history[0]['spec'] == EQ1_SPEC:
+        path = out / 'eq1.yaml'
+        shutil.copyfile(history[0]['file'], path)
+        return path
+    save_model(fit_model(EQ1_SPEC, ds).model, out / 'eq1.yaml')
+    return out / 'eq1.yaml'
+
+
+def _assemble(policy: Any, bags: Sequence[str | Path], ds: Any, fitted: Path, eq1: Path | None, history: list[dict],
+              closed: dict, offline: dict, config: PretestConfig, resolution: Sequence[int]) -> dict[str, Any]:
+    """The result (what ``pretest.json`` holds, less the timings and files)."""
+    from exact.hydraulics import load_model
+
+    models = {'fitted': heldout_rmse(load_model(fitted), ds)}
+    if eq1 is not None:
+        models['eq1'] = heldout_rmse(load_model(eq1), ds)
+    pred = closed['fitted']
+    verdict = {k: pred[k] for k in ('decision', 'reason', 'successes', 'episodes', 'success_rate', 'success_ci95',
+                                    'threshold')}
+    if 'fitted_adapted' in closed:
+        adapted = closed['fitted_adapted']
+        verdict['adapted'] = {k: adapted[k] for k in ('decision', 'reason', 'successes', 'success_rate',
+                                                      'success_ci95')}
+        verdict['recommendation'] = ('run with the machine model (act_policy -p machine_model:=fitted.yaml)'
+                                     if adapted['success_rate'] > pred['success_rate'] else 'run as trained')
+    summary = ds.summary()
+    return {
+        'format': FORMAT, 'task': policy.task, 'policy': str(policy.source), 'checkpoints': policy.paths,
+        'bags': [str(b) for b in bags], 'measurements': summary, 'excitation_s': excitation_seconds(summary),
+        'model_spec': config.model, 'fitted_model': str(fitted), 'eq1_model': str(eq1) if eq1 else None,
+        'fit_rounds': history, 'heldout_free_run_rmse_rad': models,
+        'config': {k: (list(v) if isinstance(v, tuple) else v) for k, v in config.__dict__.items()},
+        'render_resolution': list(resolution), 'verdict': verdict, 'closed_loop': closed, 'open_loop': offline,
+        'modes': MODES,
+    }
+
+
+def format_result(result: dict[str, Any]) -> str:
+    """The result as text (what ``exact pretest`` prints)."""
+    v = result['verdict']
+    lo, hi = v['success_ci95']
+    lines = [f'pretest of {result["policy"]} ({result["task"]}) on {result["excitation_s"]:.0f} s of measurements '
+             f'({result["measurements"]["bags"]} bags); model {result["model_spec"]} -> {result["fitted_model"]}',
+             f'{"row":<16}{"plant":<22}{"success":>10}{"95 % CI":>14}  {"decision":<10} failure modes']
+    for name, row in result['closed_loop'].items():
+        modes = ', '.join(f'{m} {n}' for m, n in row['failure_modes'].items() if m != 'success') or '-'
+        ci = f'[{row["success_ci95"][0]:.2f}, {row["success_ci95"][1]:.2f}]'
+        lines.append(f'{name:<16}{Path(row["plant"]).name:<22}{row["successes"]:>5}/{row["episodes"]:<4}{ci:>14}  '
+                     f'{row["decision"]:<10} {modes}')
+    for name, o in result['open_loop'].items():
+        lines.append(f'open loop, {name}: joint RMSE {o["joint_rmse_mean_rad"]:.3f} rad, final tip error '
+                     f'{o["tip_error_final_m"]:.2f} m ({"passes" if o["passes"] else "fails"})')
+    lines.append('times [s]: ' + ', '.join(f'{k} {t:.1f}' for k, t in result['steps_s'].items())
+                 + f'; total {result["wall_time_s"]:.1f}')
+    lines.append(f'DECISION: {v["decision"].upper()} (predicted success {v["successes"]}/{v["episodes"]}, 95 % '
+                 f'interval [{lo:.2f}, {hi:.2f}], threshold {v["threshold"]:.2f})'
+                 + (f'; {v["recommendation"]}' if 'recommendation' in v else ''))
+    lines.append(f'wrote {result["files"].get("report", "")} and {result["files"]["result"]}')
+    return '\n'.join(lines)
+
+
+def excitation_seconds(summary: dict[str, Any]) -> float:
+    """Seconds of measurements a dataset summary counts (fit + held out)."""
+    n = sum(summary.get(k, {}).get('samples', 0) for k in ('fit', 'heldout'))
+    return float(n) * float(summary.get('dt', 0.1)) if n else math.nan
+
+
+__all__ = ['AUTO', 'EQ1_SPEC', 'FORMAT', 'MODES', 'STANDARD_SPEC', 'PretestConfig', 'Timings', 'closed_loop_rows',
+           'decide', 'excitation_seconds', 'failure_mode', 'fit_machine', 'format_result', 'heldout_rmse',
+           'load_measurements', 'open_loop', 'pretest', 'run_closed_loop']

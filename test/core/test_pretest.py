@@ -1,0 +1,88 @@
+"""exact pretest (exact.policy.pretest): real excitation bags of a stand-in machine, the workbench's fit, the
+closed loop on the fitted model (tiny policy, short episodes), the open-loop protocol, the verdict and the report."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+
+from exact.constants import NEUTRAL
+from exact.hydraulics import load_model
+from exact.policy.checkpoint import save_checkpoint
+from exact.policy.config import PolicyConfig
+from exact.policy.model.act import build_act
+from exact.policy.normalize import Normalizer
+from exact.policy.pretest.pretest import MODES, PretestConfig, decide, format_result, pretest
+from exact.workbench import ExcitationConfig, excite
+
+torch.set_num_threads(1)
+SMALL = dict(image_height=32, image_width=48, chunk_size=5, hidden_dim=32, num_heads=4, ff_dim=64, encoder_layers=1,
+             decoder_layers=1, cvae_encoder_layers=1, backbone_base_width=8, norm_groups=4,
+             backbone_blocks=(1, 1, 1, 1), dropout=0.0, valve_dead_zone=(0.22, 0.15, 0.18, 0.2),
+             inference_autocast='none')
+
+
+@pytest.fixture(scope='module')
+def setup(tmp_path_factory):
+    """A tiny reach policy and a 2 x 15 s excitation session of the worn stand-in (bags on disk)."""
+    root = tmp_path_factory.mktemp('pretest')
+    torch.manual_seed(0)
+    rng = np.random.default_rng(0)
+    cfg = PolicyConfig(**SMALL)
+    norm = Normalizer.fit([rng.normal(size=(40, 4))], [NEUTRAL + 3000 * rng.normal(size=(40, 4))],
+                          cfg.valve_dead_zone)
+    save_checkpoint(root / 'run' / 'checkpoint.pt', build_act(cfg), norm, extra={'task': 'reach'})
+    excite('worn', root / 'sysid', ExcitationConfig(episodes=2, steps=150, seed=3))
+    return root
+
+
+def test_decide_is_go_only_when_the_whole_interval_clears_the_threshold():
+    assert decide(20, 20, 0.7)['decision'] == 'go'
+    assert decide(2, 20, 0.7)['decision'] == 'no-go'
+    d = decide(15, 20, 0.7)
+    assert d['decision'] == 'undecided' and d['success_ci95'][0] < 0.7 < d['success_ci95'][1]
+
+
+def test_pretest_fits_the_machine_runs_every_row_and_reports(setup):
+    out = setup / 'out'
+    cfg = PretestConfig(model='linear+delay+lag+dead_zone+saturation', episodes=2, max_steps=8, adapt=True,
+                        truth='worn', threads=1)
+    r = pretest(setup / 'run', [setup / 'sysid'], out, cfg, data=['bags/reach'])
+    fitted = load_model(r['fitted_model'])
+    widths = fitted.get_params(['dead_zone.*.width'])
+    assert np.allclose(widths, [0.27, 0.20, 0.23, 0.25], atol=0.05)  # the worn machine's, from 30 s of its bags
+    assert list(r['closed_loop']) == ['fitted', 'fitted_adapted', 'eq1', 'machine', 'machine_adapted']
+    for row in r['closed_loop'].values():
+        assert row['episodes'] == 2 and sum(row['failure_modes'].values()) == 2
+        assert set(row['failure_modes']) <= set(MODES)
+        assert row['decision'] == decide(row['successes'], 2, 0.7)['decision']
+        assert all(e['steps'] <= 8 for e in row['episodes_detail'])
+    assert r['closed_loop']['fitted_adapted']['decoding']['machine_dead_zone']['boom'] == pytest.approx(0.2, abs=0.06)
+    assert r['verdict']['decision'] == r['closed_loop']['fitted']['decision'] and 'adapted' in r['verdict']
+    assert set(r['open_loop']) == {'paper_eq1', 'fitted'}
+    assert r['open_loop']['paper_eq1']['episode'] == r['open_loop']['fitted']['episode']
+    assert r['excitation_s'] == pytest.approx(30.0, abs=0.5)
+    for step in ('load_policy', 'load_bags', 'fit', 'fit_eq1', 'open_loop', 'closed_loop_fitted', 'report'):
+        assert r['steps_s'][step] >= 0.0
+    assert json.loads((out / 'pretest.json').read_text())['verdict'] == r['verdict']
+    page = (out / 'report.html').read_text()
+    assert 'data:image/png;base64,' in page  # self-contained: figures embedded, nothing fetched
+    assert 'src="http' not in page and '<link' not in page and '<script' not in page
+    assert r['verdict']['decision'].upper() in page
+    text = format_result(r)
+    assert 'DECISION' in text and 'fitted_adapted' in text
+
+
+def test_the_command_line_names_bad_input(setup, tmp_path):
+    cmd = [sys.executable, '-m', 'exact', 'pretest', '--policy', str(setup / 'run'), '--bags', str(tmp_path / 'none'),
+           '-o', str(tmp_path / 'o'), '--no-progress']
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 1 and 'exact pretest:' in res.stderr and 'none' in res.stderr
+    cmd[cmd.index('--bags') + 1] = str(setup / 'sysid')
+    res = subprocess.run([*cmd, '--episodes', '0'], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 1 and 'episodes' in res.stderr
