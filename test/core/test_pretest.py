@@ -15,9 +15,10 @@ from exact.constants import NEUTRAL
 from exact.hydraulics import load_model
 from exact.policy.checkpoint import save_checkpoint
 from exact.policy.config import PolicyConfig
+from exact.policy.eval.protocols import ClosedLoop, ClosedLoopConfig, ClosedLoopEpisode
 from exact.policy.model.act import build_act
 from exact.policy.normalize import Normalizer
-from exact.policy.pretest.pretest import MODES, PretestConfig, decide, format_result, pretest
+from exact.policy.pretest.pretest import MODES, PretestConfig, decide, failure_mode, format_result, pretest
 from exact.workbench import ExcitationConfig, excite
 
 torch.set_num_threads(1)
@@ -86,3 +87,20 @@ def test_the_command_line_names_bad_input(setup, tmp_path):
     cmd[cmd.index('--bags') + 1] = str(setup / 'sysid')
     res = subprocess.run([*cmd, '--episodes', '0'], capture_output=True, text=True, timeout=300)
     assert res.returncode == 1 and 'episodes' in res.stderr
+
+
+def test_failure_modes_tell_overshoot_stall_and_step_limit_apart():
+    loop = ClosedLoop('reach', ClosedLoopConfig(episodes=1), ('camera',), 'valve', (32, 48))
+    loop.start(0)
+    cone, terrain = loop.sim.terrain.cone, loop.sim.terrain
+    target = np.array([cone.x, cone.y, terrain.cone_base_z + cone.height])
+    far = target + np.array([2.0, 0.0, 1.0])
+
+    def episode(tips, success=False, reason='still'):
+        return ClosedLoopEpisode(0, 0, np.zeros(4), success, len(tips) - 1, reason, 1.0, 0.0, '', np.array(tips),
+                                 np.zeros((1, 4)), np.zeros((1, 4)), np.zeros(1))
+
+    assert failure_mode('reach', episode([far, target], success=True), loop) == 'success'
+    assert failure_mode('reach', episode([far, target + 0.1, far]), loop) == 'overshot'
+    assert failure_mode('reach', episode([far, far + 0.5]), loop) == 'stalled'
+    assert failure_mode('reach', episode([far, far], reason='step_limit'), loop) == 'step_limit'

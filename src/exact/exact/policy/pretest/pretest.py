@@ -31,6 +31,7 @@ when its upper end is below it, else ``undecided`` (more episodes would decide; 
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import shutil
@@ -298,10 +299,13 @@ def run_closed_loop(policy: Any, rows: list[tuple[Row, str]], config: PretestCon
 def open_loop(policy: Any, data: Sequence[str | Path], fitted: Path, config: PretestConfig) -> tuple[dict, Any]:
     """Stage 5: the held-out demonstration integrated by the published Eq. 1 and by the fitted model -> (metrics by
     model, the held-out data)."""
+    from exact.hydraulics import load_model
+
     out: dict[str, Any] = {}
-    held = None
-    for name, model in (('paper_eq1', 'paper_linear'), ('fitted', str(fitted))):
-        held = load_held_out(data, policy, None, model)
+    held = load_held_out(data, policy, None, 'paper_linear')
+    for name, model in (('paper_eq1', held.valve_model), ('fitted', load_model(fitted))):
+        held = dataclasses.replace(held, valve_model=model, valve_model_name=str(fitted) if name == 'fitted'
+                                   else held.valve_model_name)
         runner = Row('act', 'act', policy.checkpoint, Execution('config'), policy.members,
                      {'backend': config.backend, 'threads': config.threads}).runner(config.device)
         a = held.arrays
