@@ -113,3 +113,20 @@ def test_load_policy_and_runners_decode_for_the_machine_model(tmp_path, worn):
                                                                'action_mode': 'joint'}))
     with pytest.raises(ValueError, match='only valve policies'):
         adapt_runner(joint_runner, worn)
+
+
+def test_exact_eval_decodes_every_valve_row_for_the_machine_model(tmp_path):
+    from exact.policy.eval.evaluate import evaluate
+
+    torch.manual_seed(0)
+    rng = np.random.default_rng(2)
+    norm = Normalizer.fit([rng.normal(size=(40, 4))], [NEUTRAL + 3000 * rng.normal(size=(40, 4))], DZ)
+    save_checkpoint(tmp_path / 'run' / 'checkpoint.pt', build_act(PolicyConfig(**SMALL)), norm,
+                    extra={'task': 'reach'})
+    plain = evaluate(tmp_path / 'run', 'bags/reach', out_dir=tmp_path / 'a', episodes=0, report=False, threads=1)
+    adapted = evaluate(tmp_path / 'run', 'bags/reach', out_dir=tmp_path / 'b', episodes=0, report=False, threads=1,
+                       machine_model=plant_path('worn'))
+    assert plain['machine_decoding'] is None
+    assert adapted['machine_decoding']['machine_dead_zone']['bucket'] == pytest.approx(0.25, abs=0.01)
+    l1 = [m['offline']['act']['action_l1_normalised'] for m in (plain, adapted)]
+    assert l1[0] != pytest.approx(l1[1])  # the same model, other valve commands
