@@ -36,6 +36,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         '95 %% interval lies above it (default 0.7)')
     parser.add_argument('--adapt', action='store_true', help='also run the policy with its valve commands decoded '
                         'for the fitted model (act_policy -p machine_model:=fitted.yaml)')
+    parser.add_argument('--training-plant', default='realistic', help='plant the demonstrations were recorded on, '
+                        'the reference of --adapt (default realistic)')
     parser.add_argument('--no-eq1', action='store_true', help='skip the comparison row on Eq. 1 fitted to the bags')
     parser.add_argument('--data', nargs='+', metavar='DIR', help="the policy's demonstration bags: adds the paper's "
                             'open-loop protocol on the held-out one (Eq. 1 and the fitted model)')
@@ -68,6 +70,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         config = PretestConfig(model=args.model, rounds=args.rounds, episodes=args.episodes,
                                seed_base=args.seed_base, threshold=args.threshold, adapt=args.adapt,
+                               training_plant=args.training_plant,
                                eq1=not args.no_eq1, truth=args.truth, signals=tuple(args.signal),
                                holdout=args.holdout, max_steps=args.max_steps, still_s=args.still_s,
                                render_resolution=args.render_resolution, backend=args.backend,

@@ -48,7 +48,7 @@ from tqdm import tqdm
 from exact.hydraulics import save_model
 from exact.jsonutil import json_safe
 from exact.operators.criteria import REACH_TOLERANCE
-from exact.policy.decoding import machine_decoding
+from exact.policy.decoding import TRAINING_PLANT, machine_decoding
 from exact.policy.eval.evaluate import (
     Row,
     closed_loop_metrics,
@@ -92,6 +92,7 @@ class PretestConfig:
         seed_base: Episode i starts from seed ``seed_base + i`` (``exact eval``'s default: the same starts).
         threshold: Success rate the policy needs for a go.
         adapt: Also run the policy decoded for the fitted model (``fitted_adapted``).
+        training_plant: The plant the policy's demonstrations were recorded on (the decoding's reference).
         eq1: Also run on Eq. 1 fitted to the same bags (``eq1``).
         truth: A plant to run as the machine itself (validation of the pretest; never part of a real one).
         signals: Measured signals of the bags (``NAME=TOPIC[:FIELD]``, as ``exact model --signal``).
@@ -107,6 +108,7 @@ class PretestConfig:
     seed_base: int = 1_000_000
     threshold: float = 0.7
     adapt: bool = False
+    training_plant: str = TRAINING_PLANT
     eq1: bool = True
     truth: str | None = None
     signals: tuple[str, ...] = ()
@@ -255,7 +257,7 @@ def closed_loop_rows(policy: Any, fitted: Path, eq1: Path | None, config: Pretes
     if config.adapt:
         if ckpt.config.action_mode != 'valve':
             raise ValueError(f'adapt: the policy outputs {ckpt.config.action_mode!r} actions, not valve commands')
-        decoding = machine_decoding(fitted, dead_zone=ckpt.config.valve_dead_zone)
+        decoding = machine_decoding(fitted, config.training_plant, dead_zone=ckpt.config.valve_dead_zone)
     runtime = {'backend': config.backend, 'threads': config.threads, 'autocast': None, 'input_size': None}
 
     def row(name: str, label: str, dec: Any = None) -> Row:
