@@ -13,7 +13,7 @@ Latency: ``PolicyRunner.step`` at batch 1, random weights, on both backends (tor
 3 streams, 1 and 3 members (``exact train --members 3``, the reach recipe) at its 96x128, and fed the paper's
 480x640 frames with the 5x area resize inside the graph; ``paper.yaml`` at 480x640 as the paper (ResNet-18 on the
 full frames, 300 tokens per stream) and with the onboard lever, a 4x area resize inside the graph (the model at
-120x160, 20 tokens per stream), with GroupNorm and with a frozen-BatchNorm backbone (folded into the convolutions
+120x160, 20 tokens per stream), with GroupNorm and with a BatchNorm backbone (eval mode: folded into the convolutions
 by onnxruntime). p50 / p99 over the timed steps and their ratio to the 100 ms control period. Also: the backbone
 batched over the 3 streams against one call per stream, and the forward time of each numeric mode.
 
@@ -71,8 +71,8 @@ def latency_cases(cpu, paper, args) -> list[tuple]:
         small = p.replace(image_height=120, image_width=160)  # the onboard lever: 4x area resize inside the graph
         cases.append((f'paper.yaml {n} stream(s), 480x640 in-graph -> 120x160', small, (480, 640), (480, 640),
                       args.paper_steps, 1))
-    frozen = paper.replace(image_streams=STREAMS[3], image_height=120, image_width=160, backbone_norm='frozen_batch')
-    cases.append(('paper.yaml 3 streams, 480x640 -> 120x160, frozen BN', frozen, (480, 640), (480, 640),
+    frozen = paper.replace(image_streams=STREAMS[3], image_height=120, image_width=160, backbone_norm='batch')
+    cases.append(('paper.yaml 3 streams, 480x640 -> 120x160, BatchNorm', frozen, (480, 640), (480, 640),
                   args.paper_steps, 1))
     return cases
 
