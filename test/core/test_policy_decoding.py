@@ -28,7 +28,7 @@ SMALL = dict(image_height=32, image_width=48, chunk_size=5, hidden_dim=32, num_h
 
 @pytest.fixture(scope='module')
 def worn():
-    return machine_decoding('worn', dead_zone=DZ)
+    return machine_decoding('worn', dead_zone=DZ, margin=0.0)
 
 
 def _speed(vm: ValveMap, counts: np.ndarray) -> np.ndarray:
@@ -48,10 +48,10 @@ def _levers() -> np.ndarray:
 
 
 def test_on_the_training_plant_itself_the_decoding_keeps_the_commands():
-    same = machine_decoding('realistic', dead_zone=DZ)
+    same = machine_decoding('realistic', dead_zone=DZ, margin=0.0)
     c = _levers()
     vm = ValveMap.probe(load_plant('realistic'), fractions=PROBE_FRACTIONS)
-    assert np.allclose(_speed(vm, same(c)), _speed(vm, c), atol=2e-3)
+    assert np.allclose(_speed(vm, same(c)), _speed(vm, c), atol=1e-2)  # within one probe step (0.005) of the edge
     pos, neg = np.abs(np.stack(vm.full_speed()))
     top = np.where(c > NEUTRAL, pos, neg)
     moving = np.abs(_speed(vm, c)) < 0.97 * top  # below saturation: the same counts
@@ -66,11 +66,18 @@ def test_on_the_worn_machine_it_gives_the_training_speeds_and_crosses_the_wider_
     want, raw, adapted = _speed(train, c), _speed(mach, c), _speed(mach, worn(c))
     top = np.abs(np.stack(mach.full_speed())).min(axis=0)
     reachable = np.abs(want) < 0.97 * top
-    assert np.max(np.abs(adapted - want)[reachable]) < 5e-3
+    assert np.max(np.abs(adapted - want)[reachable]) < 1e-2
     assert np.max(np.abs(raw - want)[reachable]) > 0.05  # undecoded, the worn machine is measurably off
     small = (np.abs(effective_lever(c, DZ)) > 0) & (np.abs(effective_lever(c, DZ)) < 0.05)
     assert np.all(raw[small] == 0.0)  # the policy's small commands lie inside the worn dead zones ...
     assert np.all(np.abs(adapted[small]) > 0.0)  # ... and move the joints once decoded for the machine
+    # the real machine's edges 0.5 point wider than its model's: only the margin keeps the small commands moving
+    wider = load_plant('worn')
+    wider.set_params(wider.get_params(['dead_zone.*.width']) + 0.005, ['dead_zone.*.width'])
+    real = ValveMap.probe(wider, fractions=PROBE_FRACTIONS)
+    with_margin = machine_decoding('worn', dead_zone=DZ)
+    assert np.any(_speed(real, worn(c))[small] == 0.0)
+    assert np.all(np.abs(_speed(real, with_margin(c))[small]) > 0.0)
     s = worn.summary()
     assert s['machine_dead_zone']['boom'] == pytest.approx(0.20, abs=0.01)
     assert s['training_dead_zone']['boom'] == pytest.approx(0.15, abs=0.01)
@@ -102,7 +109,8 @@ def test_load_policy_and_runners_decode_for_the_machine_model(tmp_path, worn):
     adapted = load_policy(tmp_path / 'run', machine_model=str(fitted))
     a0, chunk0 = plain.step(joints, frames)
     a1, chunk1 = adapted.step(joints, frames)
-    assert np.allclose(a1, worn(a0[None])[0]) and np.allclose(chunk1, worn(chunk0))
+    dec = machine_decoding(fitted)
+    assert np.allclose(a1, dec(a0[None])[0]) and np.allclose(chunk1, dec(chunk0))
     assert not np.allclose(a0, a1)
     with pytest.raises(FileNotFoundError, match='machine_model'):
         load_policy(path, machine_model=str(tmp_path / 'missing.yaml'))

@@ -12,8 +12,9 @@ the command that gives the same steady joint speed on the machine,
 both speed curves measured by ``exact.control.servo.ValveMap.probe`` (one joint at a time, constant command, no
 payload) on the training plant and on the machine's fitted model (``exact model fit``). This is the dead-zone
 inverse with the machine's dead zones and a speed scaling per joint, direction and lever position in one map; a
-speed beyond the machine's top speed gives full command. Delays and lags are not compensated (a static map
-cannot); the pretest (``exact.policy.pretest``) shows what they cost.
+speed beyond the machine's top speed gives full command, and the smallest commands land ``DEAD_ZONE_MARGIN`` past
+the fitted dead-zone edge (an edge fitted a little too narrow would swallow them). Delays and lags are not
+compensated (a static map cannot); the pretest (``exact.policy.pretest``) shows what they cost.
 
     dec = machine_decoding('fitted.yaml')            # training plant: realistic
     runner = adapt_runner(load_policy('runs/ship/export'), dec)
@@ -44,6 +45,11 @@ PROBE_FRACTIONS = np.linspace(0.0, 1.0, 201)
 GRID = np.linspace(0.0, 1.0, 1001)
 #: Speed below which a joint counts as not moving [rad/s].
 STILL = 1e-6
+#: How far past the machine model's dead-zone edge the smallest command lands [fraction of full command], fading to
+#: 0 at full command: a fitted edge is uncertain by a few tenths of a point, and a command just inside the real
+#: dead zone does nothing (measured: the ``new`` stand-in's boom edge fitted at 0.1066 for 0.11 and, without a
+#: margin, the decoded policy stalled 0.3-0.4 m short of the cone in 10 of 10 starts).
+DEAD_ZONE_MARGIN = 0.01
 
 
 def load_valve_model(spec: str | Path | ValveModel, what: str = 'machine_model') -> tuple[ValveModel, str]:
@@ -107,31 +113,35 @@ class MachineDecoding:
                                             'below_neutral': per_joint(self.machine_speed[1])}}
 
 
-def _inverse(table: np.ndarray, fractions: np.ndarray, speed: np.ndarray) -> np.ndarray:
+def _inverse(table: np.ndarray, fractions: np.ndarray, speed: np.ndarray, margin: float) -> np.ndarray:
     """Lever fractions at which a probed direction (F,) reaches |speed| (G,): the first fraction along its monotone
-    envelope, 1 (full) beyond its top speed, 0 for no speed."""
+    envelope (never below the first probed fraction that moves), plus ``margin`` fading from the dead-zone edge to
+    0 at full command; 1 (full) beyond its top speed, 0 for no speed."""
     env = np.maximum.accumulate(np.abs(table))
-    start = max(int(np.argmax(env > STILL)) - 1, 0)
+    start = int(np.argmax(env > STILL))
     env, fr = env[start:], fractions[start:]
     keep = np.concatenate([[True], np.diff(env) > 0])  # strictly increasing for interp (the saturated top dropped)
     f = np.interp(speed, env[keep], fr[keep])
+    f = np.minimum(f + margin * np.clip((1.0 - f) / max(1.0 - fr[0], 1e-9), 0.0, 1.0), 1.0)
     return np.where(speed <= STILL, 0.0, np.where(speed >= env[-1] * (1 - 1e-9), 1.0, f))
 
 
-def _table(train: ValveMap, machine: ValveMap, j: int, sign: float) -> np.ndarray:
+def _table(train: ValveMap, machine: ValveMap, j: int, sign: float, margin: float) -> np.ndarray:
     """Machine counts (G,) for training lever fractions GRID in direction ``sign`` of joint ``j``."""
     speed = np.interp(GRID, train.fractions, (train.speed_pos if sign > 0 else train.speed_neg)[j])  # signed
     out = np.full(len(GRID), float(NEUTRAL))
     for m_sign, m_table in ((1.0, machine.speed_pos[j]), (-1.0, machine.speed_neg[j])):
         same_way = np.sign(m_table[-1]) * np.sign(speed) > 0  # this machine direction moves the joint that way
-        f = _inverse(m_table, machine.fractions, np.abs(speed))
+        f = _inverse(m_table, machine.fractions, np.abs(speed), margin)
         out = np.where(same_way, NEUTRAL + m_sign * f * NEUTRAL, out)
     return out
 
 
 def machine_decoding(machine_model: str | Path | ValveModel, training_plant: str | Path | ValveModel = TRAINING_PLANT,
-                     dead_zone: Sequence[float] | None = None) -> MachineDecoding:
+                     dead_zone: Sequence[float] | None = None, margin: float = DEAD_ZONE_MARGIN) -> MachineDecoding:
     """The decoding for ``machine_model`` (a fitted model YAML or plant) of a policy trained on ``training_plant``.
+
+    ``margin``: the smallest command lands this far past the machine model's dead-zone edge (``DEAD_ZONE_MARGIN``).
 
     ``dead_zone``: the policy's ``valve_dead_zone``; when given it must agree with the training plant's probed
     dead zones within 0.03 (else the training plant is not the one the policy was trained on: an error).
@@ -151,8 +161,10 @@ def machine_decoding(machine_model: str | Path | ValveModel, training_plant: str
         if np.any(top <= STILL):
             still = [JOINT_NAMES[j] for j in np.nonzero(top <= STILL)[0]]
             raise ValueError(f'{name}: joints {still} do not move at full command; not a valve model of this machine')
-    pos = np.stack([_table(train, machine, j, 1.0) for j in range(N_JOINTS)])
-    neg = np.stack([_table(train, machine, j, -1.0) for j in range(N_JOINTS)])
+    if not 0.0 <= margin < 0.2:
+        raise ValueError(f'margin: {margin} is not a fraction of full command in [0, 0.2)')
+    pos = np.stack([_table(train, machine, j, 1.0, margin) for j in range(N_JOINTS)])
+    neg = np.stack([_table(train, machine, j, -1.0, margin) for j in range(N_JOINTS)])
 
     def tops(vm: ValveMap) -> np.ndarray:
         return np.abs(np.stack(vm.full_speed()))
@@ -173,5 +185,5 @@ def adapt_runner(runner: Any, decoding: MachineDecoding | None) -> Any:
     return runner
 
 
-__all__ = ['GRID', 'PROBE_FRACTIONS', 'TRAINING_PLANT', 'MachineDecoding', 'adapt_runner', 'load_valve_model',
-           'machine_decoding']
+__all__ = ['DEAD_ZONE_MARGIN', 'GRID', 'PROBE_FRACTIONS', 'TRAINING_PLANT', 'MachineDecoding', 'adapt_runner',
+           'load_valve_model', 'machine_decoding']
