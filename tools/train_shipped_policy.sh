@@ -17,3 +17,4 @@ for i in 0 1 2; do
 done
 for p in "${pids[@]}"; do wait "$p"; done
 python -m exact export "$out/policy" -o "$out/export" --data "$out/data"
+python -c "from exact.policy.export import write_reference; print(write_reference('$out/export', 'bags/reach'))"

@@ -288,3 +288,36 @@ def copy_export(src: str | Path, dst: str | Path) -> None:
         for key in ('onnx', 'checkpoint'):
             shutil.copy2(Path(src) / m[key], Path(dst) / m[key])
     shutil.copy2(Path(src) / MANIFEST, Path(dst) / MANIFEST)
+
+
+REFERENCE = 'reference.json'
+
+
+def reference_outputs(path: str | Path, bag: str | Path, steps: Sequence[int], backend: str = 'torch'
+                      ) -> dict[str, Any]:
+    """Every member's normalised chunk on recorded steps of ``bag`` (joints + images as recorded), on ``backend``."""
+    runner = load_policy(path, backend, resize=True, autocast='none')
+    members = getattr(runner, 'members', [runner])
+    inputs = [(i, j, im) for i, (_, _, _, j, im) in zip(steps, _recorded_at(members[0], bag, steps), strict=True)]
+    return {'bag': str(bag), 'steps': [int(s) for s in steps],
+            'chunks': [[m.engine(*m.graph_inputs(j, im)).tolist() for _, j, im in inputs] for m in members]}
+
+
+def write_reference(path: str | Path, bag: str | Path, steps: Sequence[int] = (0, 60, 120)) -> Path:
+    """Store the current code's outputs on recorded steps of ``bag`` beside an export (``reference.json``), so a
+    test can tell when later code computes something else with the same files."""
+    out = Path(path) / REFERENCE
+    _write_json(out, reference_outputs(path, bag, steps))
+    return out
+
+
+def _recorded_at(runner: PolicyRunner, bag: str | Path, steps: Sequence[int]):
+    from exact.data import bagio, schema
+
+    streams = runner.config.image_streams
+    topics = [schema.JOINT_STATES, *(schema.IMAGE_TOPICS[s] for s in streams)]
+    ep = bagio.load_episode(bag, topics=topics, require=topics)
+    for i in steps:
+        if not 0 <= i < len(ep):
+            raise ValueError(f'{bag}: step {i} outside its {len(ep)} steps')
+        yield 'recorded', None, None, ep.joints[i], {s: ep.images[s][i] for s in streams}
