@@ -152,8 +152,13 @@ def test_recorder_records_a_live_graph_that_load_episode_reads(tmp_path):
         test = ros.node('live_test')
         pub = test.create_publisher(ValveCommand, f'{ns}{schema.VALVE_CMD}', 10)
         clock = test.get_clock()
-        test.create_timer(0.1, lambda: pub.publish(valve_msg([NEUTRAL + 2000, NEUTRAL - 2000, NEUTRAL, NEUTRAL],
-                                                             clock.now().nanoseconds * 1e-9)))
+        sent = []
+
+        def send() -> None:
+            sent.append(clock.now().nanoseconds * 1e-9)
+            pub.publish(valve_msg([NEUTRAL + 2000, NEUTRAL - 2000, NEUTRAL, NEUTRAL], sent[-1]))
+
+        test.create_timer(0.1, send)
         ros.spin_until(lambda: rec.counts[schema.JOINT_STATES] >= 15 and rec.counts[schema.LIDAR_POINTS] >= 2,
                        30, '15 recorded joint states and 2 clouds')
         subs = {t: reliable for t, (_, reliable) in rec.subscriptions_by_topic.items()}
@@ -170,7 +175,12 @@ def test_recorder_records_a_live_graph_that_load_episode_reads(tmp_path):
     assert oil.msgtype == schema.TEMPERATURE_TYPE and len(oil) >= 14  # (the last step's may be in flight)
     assert {m.temperature for m in oil.values} == {50.0}  # a warm machine: held at the thermostat
     assert ep.images['camera'][3].shape == (48, 64, 3) and ep.images['dig'][3].shape == (48, 64, 3)
-    assert np.isfinite(ep.valve[:, 0]).mean() > 0.6  # the test's 10 Hz commands, not synchronised with the sim
+    # the test's 10 Hz commands, not synchronised with the sim: every one sent before the close is in the bag (how
+    # many align to a joint state within 0.05 s depends on the load), and the aligned ones are what was sent
+    valve_series = bagio.read_bag(out_bag, [schema.VALVE_CMD])[schema.VALVE_CMD]
+    assert len(valve_series) >= len([t for t in sent if t < ep.t[-1]]) - 1
+    aligned = ep.valve[np.isfinite(ep.valve[:, 0])]
+    assert len(aligned) and np.all(aligned == [NEUTRAL + 2000, NEUTRAL - 2000, NEUTRAL, NEUTRAL])
     assert ep.unmatched[schema.CAMERA_FRONT] <= 2  # same stamps as the joints; best effort: the ends may miss
     assert np.all(np.diff(ep.joints[:, 0]) <= 0) and ep.joints[-1, 0] < ep.joints[0, 0]  # swing moves (V > 8190)
 
