@@ -27,8 +27,9 @@ from pathlib import Path
 import numpy as np
 
 SHIPPED = 'params/policies/reach_cpu'
-#: The demo's start state: seed of a start no demonstration used, one the shipped policy succeeds from (README).
-DEFAULT_SEED = 2_000_001
+#: The demo's start state: a start no demonstration used, one of the shipped policy's 49 successes on seeds
+#: 2,000,000-2,000,049 (2,000,001, the earlier default, is its one miss: the tip stopped 0.42 m from the cone).
+DEFAULT_SEED = 2_000_000
 
 
 def ensure_policy(root: Path, args: argparse.Namespace) -> Path:
