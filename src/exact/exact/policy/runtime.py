@@ -221,6 +221,10 @@ class OnnxEngine:
         if threads:
             options.intra_op_num_threads = int(threads)
             options.inter_op_num_threads = 1
+        # no busy-waiting between runs: the members of an average (one session each) and torch share the cores,
+        # and spinning pools starve each other (3 members ran 2x slower than torch with it on a 2-core EPYC)
+        options.add_session_config_entry('session.intra_op.allow_spinning', '0')
+        options.add_session_config_entry('session.inter_op.allow_spinning', '0')
         source = model if isinstance(model, bytes) else str(model)
         try:
             self.session = ort.InferenceSession(source, options, providers=['CPUExecutionProvider'])
