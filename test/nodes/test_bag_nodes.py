@@ -175,10 +175,13 @@ def test_recorder_records_a_live_graph_that_load_episode_reads(tmp_path):
     assert oil.msgtype == schema.TEMPERATURE_TYPE and len(oil) >= 14  # (the last step's may be in flight)
     assert {m.temperature for m in oil.values} == {50.0}  # a warm machine: held at the thermostat
     assert ep.images['camera'][3].shape == (48, 64, 3) and ep.images['dig'][3].shape == (48, 64, 3)
-    # the test's 10 Hz commands, not synchronised with the sim: every one sent before the close is in the bag (how
-    # many align to a joint state within 0.05 s depends on the load), and the aligned ones are what was sent
-    valve_series = bagio.read_bag(out_bag, [schema.VALVE_CMD])[schema.VALVE_CMD]
-    assert len(valve_series) >= len([t for t in sent if t < ep.t[-1]]) - 1
+    # the test's 10 Hz commands, not synchronised with the sim: from the first one the recorder got (it subscribes
+    # once it discovers the publisher) every one sent is in the bag, none lost in between (how many align to a joint
+    # state within 0.05 s depends on the load), and the aligned ones are what was sent
+    stamps = bagio.read_bag(out_bag, [schema.VALVE_CMD])[schema.VALVE_CMD].stamps
+    sent = np.asarray(sent)
+    between = sent[(sent >= stamps[0] - 1e-6) & (sent <= stamps[-1] + 1e-6)]
+    assert len(stamps) >= 5 and len(stamps) == len(between) and np.allclose(stamps, between, rtol=0, atol=1e-6)
     aligned = ep.valve[np.isfinite(ep.valve[:, 0])]
     assert len(aligned) and np.all(aligned == [NEUTRAL + 2000, NEUTRAL - 2000, NEUTRAL, NEUTRAL])
     assert ep.unmatched[schema.CAMERA_FRONT] <= 2  # same stamps as the joints; best effort: the ends may miss
