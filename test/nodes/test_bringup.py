@@ -49,5 +49,8 @@ def test_reach_graph_comes_up_and_closes_the_loop(tmp_path: Path):
         ros.spin_until(lambda: len(joints) > n0 + 10, 30, 'more joint states')
         assert joints[-1].position.tolist() != joints[n0].position.tolist()
         codes = graph.stop()
-    assert all(rc == 0 for rc in codes.values()), codes
+    # a process that did not exit 0 shows its last log lines (CI once saw act_policy exit 1 on SIGINT: a race of
+    # rclpy's shutdown, test_node_main.py)
+    assert all(rc == 0 for rc in codes.values()), {n: (rc, list(graph.output[n])[-20:]) for n, rc in codes.items()
+                                                   if rc != 0}
     assert (tmp_path / 'machine.log').read_text().count('final neutral frame sent') >= 1

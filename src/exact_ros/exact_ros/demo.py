@@ -123,6 +123,7 @@ def watch(graph, machine, target, max_steps, kinematics) -> dict:
 
     from exact_msgs.msg import ValveCommand
     from exact_ros.convert import from_time, joint_positions
+    from exact_ros.node_main import try_shutdown
 
     rclpy.init()
     node = rclpy.create_node('exact_demo_monitor')
@@ -176,7 +177,7 @@ def watch(graph, machine, target, max_steps, kinematics) -> dict:
     finally:
         bar.close()
         node.destroy_node()
-        rclpy.try_shutdown()
+        try_shutdown()
     tip = kinematics.bucket_tip(machine, state['joints'][-1]) if state['joints'] else None
     return {'steps': len(state['joints']), 'reason': reason, 'tip': tip, 'latency': state['latency'],
             'policy': state['policy']}

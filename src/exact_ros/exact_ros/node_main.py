@@ -9,6 +9,7 @@ and activated at once.
 
 from __future__ import annotations
 
+import signal
 from collections.abc import Callable
 
 import rclpy
@@ -17,15 +18,52 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.node import Node
 
+#: the signals this process has received (SIGINT/SIGTERM), noted by :func:`init`'s handlers
+SIGNALS: list[int] = []
+
+
+def _note(signum, frame) -> None:
+    SIGNALS.append(signum)
+    if signum == signal.SIGINT:
+        raise KeyboardInterrupt  # Python's default for SIGINT; rclpy's handler shuts the context down beside it
+
+
+def init(args=None) -> None:
+    """``rclpy.init`` with the process's SIGINT/SIGTERM noted first (rclpy's own handlers chain to these)."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _note)
+    rclpy.init(args=args)
+
+
+def shutting_down() -> bool:
+    """True once a shutdown began: a signal arrived (see :func:`init`) or the default context is shut down."""
+    return bool(SIGNALS) or not rclpy.ok()
+
 
 def shutdown_race(exc: BaseException) -> bool:
-    """True for rclpy's error when a signal shut the context down while the executor built its wait set.
+    """True for an error that is part of a shutdown: raised out of ``spin`` after a signal or context shutdown.
 
-    rclpy turns SIGINT/SIGTERM into a context shutdown; if that lands inside ``spin_once`` it surfaces as
-    ``RCLError: failed to initialize wait set: the given context is not valid`` instead of
-    ``ExternalShutdownException``. It is the same clean shutdown.
+    rclpy turns SIGINT/SIGTERM into a context shutdown from a thread of its own, while the main thread may be in a
+    callback or building the executor's wait set: then the spin ends with whatever that step raised
+    (``RCLError: failed to initialize wait set: the given context is not valid``, a publish on the invalid
+    context, an exception chained to the ``KeyboardInterrupt``...) instead of ``ExternalShutdownException``. It is
+    the same clean shutdown; an error while nothing is shutting down is not.
     """
-    return type(exc).__name__ == 'RCLError' and not rclpy.ok()
+    return isinstance(exc, Exception) and shutting_down()
+
+
+def try_shutdown() -> None:
+    """``rclpy.try_shutdown`` that loses the race with rclpy's signal thread quietly.
+
+    On SIGINT the main thread may reach its shutdown while rclpy's own thread is shutting the same context down:
+    ``try_shutdown`` saw it valid, then ``rcl_shutdown`` says it was already called (``RCLError``). That is the
+    shutdown done, not an error; the cause of a CI run's ``act_policy`` exit code 1.
+    """
+    try:
+        rclpy.try_shutdown()
+    except Exception as exc:  # noqa: BLE001 - RCLError: 'rcl_shutdown already called on the given context'
+        if not (type(exc).__name__ == 'RCLError' and not rclpy.ok()):
+            raise
 
 
 def autostart(node: Node) -> bool:
@@ -47,14 +85,29 @@ def autostart(node: Node) -> bool:
 
 def run_node(factory: Callable[[], Node], name: str, args=None, startup_errors: tuple = (ValueError, OSError),
              on_exit: Callable[[Node], None] | None = None) -> int:
-    """Build the node with ``factory`` and spin it until shutdown; return the process exit code."""
-    rclpy.init(args=args)
+    """Build the node with ``factory`` and spin it until shutdown; return the process exit code.
+
+    0 after a clean shutdown, also when the shutdown raced a callback (:func:`shutdown_race`, logged); 1 when the
+    node could not start, or when spinning raised while nothing was shutting down (logged with the error).
+    """
+    init(args)
+    log = rclpy.logging.get_logger(name)
     try:
         node = factory()
-    except startup_errors as exc:
-        rclpy.logging.get_logger(name).error(f'start failed: {exc}')
-        rclpy.try_shutdown()
+    except KeyboardInterrupt:
+        try_shutdown()
+        return 0  # stopped while starting
+    except Exception as exc:  # noqa: BLE001 - a startup error, or a signal during the start
+        raced = shutdown_race(exc)
+        try_shutdown()
+        if raced:
+            log.info(f'stopped while starting ({type(exc).__name__}: {exc})')
+            return 0
+        if not isinstance(exc, startup_errors):
+            raise
+        log.error(f'start failed: {exc}')
         return 1
+    rc = 0
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -62,9 +115,24 @@ def run_node(factory: Callable[[], Node], name: str, args=None, startup_errors: 
     except Exception as exc:  # noqa: BLE001 - see shutdown_race
         if not shutdown_race(exc):
             raise
+        log.info(f'shutdown raced a callback ({type(exc).__name__}: {exc}): clean exit')
     finally:
-        if on_exit is not None:
-            on_exit(node)
-        node.destroy_node()
-        rclpy.try_shutdown()
+        rc = _close(node, on_exit, log)
+    return rc
+
+
+def _close(node: Node, on_exit: Callable[[Node], None] | None, log) -> int:
+    """``on_exit`` then destroy the node; an error in either during a shutdown is logged, not raised (-> 0)."""
+    for what, step in (('on_exit', on_exit), ('destroy_node', lambda n: n.destroy_node())):
+        if step is None:
+            continue
+        try:
+            step(node)
+        except KeyboardInterrupt:
+            pass  # a second SIGINT while closing
+        except Exception as exc:  # noqa: BLE001 - see shutdown_race
+            if not shutting_down():
+                raise
+            log.warning(f'{what} during shutdown: {type(exc).__name__}: {exc}')
+    try_shutdown()
     return 0

@@ -29,7 +29,7 @@ from rosgraph_msgs.msg import Clock
 from exact.data.bagio import BagError
 from exact.io.rawbag import TIMINGS, Playback
 from exact_ros.convert import message_class, to_time
-from exact_ros.node_main import shutdown_race
+from exact_ros.node_main import init, shutdown_race, try_shutdown
 
 #: (name, default, description with units, dynamic typing: an empty-list default). All read-only.
 PARAMETERS: tuple[tuple[str, object, str, bool], ...] = (
@@ -130,13 +130,13 @@ class BagPlayer(Node):
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
+    init(args)
     log = rclpy.logging.get_logger('bag_player')
     try:
         node = BagPlayer()
     except (ValueError, BagError) as exc:
         log.error(str(exc))
-        rclpy.try_shutdown()
+        try_shutdown()
         return 1
     executor = SingleThreadedExecutor()
     executor.add_node(node)
@@ -151,7 +151,7 @@ def main(args=None) -> int:
     finally:
         executor.shutdown()
         node.destroy_node()
-        rclpy.try_shutdown()
+        try_shutdown()
     return rc
 
 

@@ -45,7 +45,7 @@ from exact.bridge.canlog import LOG_SUFFIXES
 from exact.bridge.limits import SafetyLimits, load_limits, narrow
 from exact_msgs.msg import BridgeStatus, ValveCommand
 from exact_ros.convert import bridge_diagnostics, bridge_status_msg, from_time, valve_msg, valve_values
-from exact_ros.node_main import autostart, shutdown_race
+from exact_ros.node_main import autostart, init, shutdown_race, try_shutdown
 
 SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
 #: (name, default, description with units). All read-only. Safety values: 0 / [] = the commissioned limit.
@@ -349,12 +349,12 @@ class CanBridge(LifecycleNode):
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
+    init(args)
     try:
         node = CanBridge()
     except Exception as exc:  # noqa: BLE001 - a bad commissioning file: say which, exit 1
         rclpy.logging.get_logger('can_bridge').error(f'start failed: {exc}')
-        rclpy.try_shutdown()
+        try_shutdown()
         return 1
     rc = 0
     try:
@@ -371,7 +371,7 @@ def main(args=None) -> int:
     finally:
         node.close_bus('exit')  # the final neutral frame, also after SIGINT/SIGTERM
         node.destroy_node()
-        rclpy.try_shutdown()
+        try_shutdown()
     return rc
 
 

@@ -16,10 +16,9 @@ import argparse
 import importlib
 import sys
 
-import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
-from exact_ros.node_main import autostart, shutdown_race
+from exact_ros.node_main import autostart, init, shutdown_race, try_shutdown
 
 
 def load_class(spec: str):
@@ -37,7 +36,7 @@ def main(args=None) -> int:
     parser.add_argument('--node', action='append', required=True, help='module:Class of a node (repeat)')
     opts = parser.parse_args(own)
     classes = [load_class(s) for s in opts.node]
-    rclpy.init(args=['container', *ros_args])
+    init(['container', *ros_args])
     executor = SingleThreadedExecutor()
     nodes = []
     rc = 0
@@ -61,7 +60,7 @@ def main(args=None) -> int:
                 node.close_bus('exit')
             executor.remove_node(node)
             node.destroy_node()
-        rclpy.try_shutdown()
+        try_shutdown()
     return rc
 
 

@@ -9,6 +9,7 @@ from rclpy.node import Node
 
 from exact_msgs.msg import ValveCommand
 from exact_ros.convert import from_time, valve_values
+from exact_ros.node_main import init, try_shutdown
 
 
 class ValveListener(Node):
@@ -34,7 +35,7 @@ class ValveListener(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
+    init(args)
     node = ValveListener()
     try:
         while rclpy.ok() and not node.done:
@@ -47,7 +48,7 @@ def main(args=None) -> None:
         pass
     finally:
         node.destroy_node()
-        rclpy.try_shutdown()
+        try_shutdown()
 
 
 if __name__ == '__main__':

@@ -1,0 +1,124 @@
+"""exact_ros.node_main: the exit code of a node process when its shutdown races a callback, and when it is a bug.
+
+rclpy shuts the context down from a thread of its own on SIGINT/SIGTERM; a callback running at that moment may
+raise (a publish on the invalid context, an error chained to the KeyboardInterrupt). CI once saw ``act_policy``
+exit 1 at the end of the bringup test this way. Each case runs a real node process and sends it a real signal;
+the race is made certain by a callback that signals its own process and then raises.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+SCRIPT = textwrap.dedent('''
+    import os, signal, sys, time
+    import rclpy
+    from rclpy.node import Node
+    from std_msgs.msg import String
+    from exact_ros import node_main
+    from exact_ros.node_main import run_node
+
+    MODE, SIG = sys.argv[1], getattr(signal, sys.argv[2])
+
+    class Racer(Node):
+        def __init__(self):
+            super().__init__('racer')
+            self.pub = self.create_publisher(String, 'racer_out', 10)
+            self.create_timer(0.05, self.tick)
+            print('started', flush=True)
+
+        def tick(self):
+            if MODE == 'bug':
+                raise RuntimeError('a bug in a callback')
+            deadline = time.monotonic() + 5.0
+            try:  # until the signal was handled (noted) and rclpy's thread has shut the context down
+                os.kill(os.getpid(), SIG)
+                while not (node_main.SIGNALS and not rclpy.ok()) and time.monotonic() < deadline:
+                    time.sleep(0.001)
+                self.fail_after_shutdown()
+            except KeyboardInterrupt as ki:  # SIGINT: as code that turns it into an error of its own (chained)
+                while rclpy.ok() and time.monotonic() < deadline:
+                    time.sleep(0.001)
+                try:
+                    self.fail_after_shutdown()
+                except Exception as exc:
+                    raise exc from ki
+
+        def fail_after_shutdown(self):
+            if MODE == 'publish':
+                self.pub.publish(String(data='after shutdown'))  # on the invalid context: RCLError
+            raise RuntimeError('raised while shutting down')
+
+    def closing_fails(node):
+        raise OSError('the bag could not be finalised')
+
+    sys.exit(run_node(Racer, 'racer', on_exit=closing_fails if MODE == 'on_exit' else None))
+''')
+
+
+def run(mode: str, sig: str = 'SIGINT') -> subprocess.CompletedProcess:
+    env = {**os.environ, 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
+    return subprocess.run([sys.executable, '-c', SCRIPT, mode, sig], capture_output=True, text=True, timeout=60,
+                          env=env)
+
+
+@pytest.mark.parametrize('sig', ['SIGINT', 'SIGTERM'])
+@pytest.mark.parametrize('mode', ['raise', 'publish', 'on_exit'])
+def test_an_error_raised_while_a_signal_shuts_the_node_down_is_a_clean_exit(mode, sig):
+    r = run(mode, sig)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert 'started' in r.stdout
+    if mode == 'on_exit':
+        assert 'on_exit during shutdown: OSError: the bag could not be finalised' in r.stderr, r.stderr
+    else:
+        assert 'shutdown raced a callback' in r.stderr, r.stderr
+
+
+def test_an_error_in_a_callback_with_no_shutdown_is_a_failure_with_its_traceback():
+    r = run('bug')
+    assert r.returncode == 1, r.stdout + r.stderr
+    assert 'RuntimeError: a bug in a callback' in r.stderr
+
+
+@pytest.mark.parametrize('sig', ['SIGINT', 'SIGTERM'])
+def test_a_signal_while_the_node_is_built_exits_cleanly(sig):
+    """A signal while the factory runs (a policy loading): 0, not a traceback out of the half-built node."""
+    script = textwrap.dedent('''
+        import os, signal, sys, time
+        import rclpy
+        from rclpy.node import Node
+        from exact_ros.node_main import run_node
+
+        def factory():
+            os.kill(os.getpid(), getattr(signal, sys.argv[1]))
+            deadline = time.monotonic() + 5.0
+            while rclpy.ok() and time.monotonic() < deadline:
+                time.sleep(0.001)
+            return Node('late')  # on the shut-down context: raises
+
+        sys.exit(run_node(factory, 'early'))
+    ''')
+    r = subprocess.run([sys.executable, '-c', script, sig], capture_output=True, text=True, timeout=60,
+                       env={**os.environ, 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'})
+    assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_a_bad_parameter_at_start_is_still_exit_1():
+    script = textwrap.dedent('''
+        import sys
+        from exact_ros.node_main import run_node
+
+        def factory():
+            raise ValueError('parameter checkpoint: give the policy checkpoint file')
+
+        sys.exit(run_node(factory, 'bad'))
+    ''')
+    r = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True, timeout=60,
+                       env={**os.environ, 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'})
+    assert r.returncode == 1
+    assert 'start failed: parameter checkpoint: give the policy checkpoint file' in r.stderr
