@@ -7,6 +7,13 @@ the predicted against the real closed-loop success, the Eq. 1 pretest and the op
 
 Writes OUT/campaign.json and OUT/campaign.md (one table row per machine and excitation length); every pretest's
 own pretest.json / report.html under OUT/<machine>_<seconds>s/.
+
+    tools/run.sh python tools/pretest_campaign.py --collect ship=runs/campaign_ship_A ship=runs/campaign_ship_B \
+        robust=runs/campaign_robust -o docs/pretest/reach
+
+collects campaigns (VARIANT=DIR) into one table: a row per machine x variant x decoding (as trained / decoded for
+the fitted model), the machine's success against the fitted-model pretest, the Eq. 1 pretest and the open-loop
+protocol, the gap in points and the rank correlation (Spearman) over the rows.
 """
 
 from __future__ import annotations
@@ -53,9 +60,62 @@ def markdown(rows: list[dict]) -> str:
     return '\n'.join(lines) + '\n'
 
 
+def _rate(pair) -> float:
+    return pair[0] / pair[1] if pair and pair[1] else float('nan')
+
+
+def collect(specs: list[str]) -> list[dict]:
+    """VARIANT=DIR campaigns -> one row per machine x variant x decoding, with the predictions and the gaps."""
+    rows = []
+    for spec in specs:
+        variant, _, folder = spec.partition('=')
+        if not folder:
+            raise SystemExit(f'--collect: expected VARIANT=DIR, got {spec!r}')
+        for r in json.loads((Path(folder) / 'campaign.json').read_text()):
+            ol = r.get('open_loop_passes') or {}
+            for decoding, truth, fitted, eq1 in (('as trained', 'machine', 'fitted', 'eq1'),
+                                                 ('decoded', 'machine_adapted', 'fitted_adapted', None)):
+                if f'{truth}_success' not in r:
+                    continue
+                rows.append({'machine': r['machine'], 'variant': variant, 'decoding': decoding,
+                             'excitation_s': r['excitation_s'], 'truth': r[f'{truth}_success'],
+                             'fitted': r.get(f'{fitted}_success'), 'eq1': r.get(f'{eq1}_success') if eq1 else None,
+                             'open_loop': ol.get('fitted') if decoding == 'as trained' else None,
+                             'decision': r['decision'] if decoding == 'as trained' else None})
+    return rows
+
+
+def collect_markdown(rows: list[dict]) -> str:
+    from scipy.stats import spearmanr
+
+    def cell(pair):
+        return '-' if not pair else f'{pair[0]}/{pair[1]} ({100 * _rate(pair):.0f} %)'
+
+    lines = ['| machine | policy | decoding | the machine | pretest, fitted model | gap [points] | pretest, Eq. 1 | '
+             'gap [points] | open loop (fitted) |', '|' + '---|' * 9]
+    for r in rows:
+        gaps = [f'{100 * (_rate(r[k]) - _rate(r["truth"])):+.0f}' if r[k] else '-' for k in ('fitted', 'eq1')]
+        ol = '-' if r['open_loop'] is None else ('pass' if r['open_loop'] else 'fail')
+        lines.append(f'| {r["machine"]} | {r["variant"]} | {r["decoding"]} | {cell(r["truth"])} | '
+                     f'{cell(r["fitted"])} | {gaps[0]} | {cell(r["eq1"])} | {gaps[1]} | {ol} |')
+    out = ['\n'.join(lines), '']
+    for name in ('fitted', 'eq1'):
+        have = [r for r in rows if r[name]]
+        truth, pred = [_rate(r['truth']) for r in have], [_rate(r[name]) for r in have]
+        gap = max((abs(a - b) for a, b in zip(truth, pred)), default=float('nan'))
+        rho = spearmanr(truth, pred).statistic if len(have) > 2 else float('nan')
+        within = sum(abs(a - b) <= 0.10 + 1e-9 for a, b in zip(truth, pred))
+        out.append(f'- pretest on the {"fitted model" if name == "fitted" else "Eq. 1 fit"}: {len(have)} rows, '
+                   f'{within} within 10 points of the machine, largest gap {100 * gap:.0f} points, '
+                   f'Spearman rank correlation {rho:.2f}')
+    return '\n'.join(out) + '\n'
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument('--policy', required=True, nargs='+')
+    p.add_argument('--collect', nargs='+', metavar='VARIANT=DIR', help='collect campaigns into one table (-o: '
+                   'OUT.md and OUT.json) instead of running one')
+    p.add_argument('--policy', nargs='+')
     p.add_argument('--data', nargs='+', help="the policy's demonstrations (adds the open-loop protocol)")
     p.add_argument('--machines', nargs='+', default=['worn', 'new', 'cold', 'heavy_bucket', 'leaky_boom'])
     p.add_argument('--seconds', nargs='+', type=float, default=[120.0], help='excitation lengths [s]')
@@ -68,6 +128,15 @@ def main() -> None:
     p.add_argument('--max-steps', type=int, help="closed-loop step limit (default: the task's)")
     p.add_argument('-o', '--out', default='runs/pretest_campaign')
     args = p.parse_args()
+    if args.collect:
+        rows = collect(args.collect)
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.out + '.json').write_text(json.dumps(rows, indent=1) + '\n')
+        Path(args.out + '.md').write_text(collect_markdown(rows))
+        print(collect_markdown(rows))
+        return
+    if not args.policy:
+        p.error('--policy is required (unless --collect)')
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     rows = []

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -104,3 +105,30 @@ def test_failure_modes_tell_overshoot_stall_and_step_limit_apart():
     assert failure_mode('reach', episode([far, target + 0.1, far]), loop) == 'overshot'
     assert failure_mode('reach', episode([far, far + 0.5]), loop) == 'stalled'
     assert failure_mode('reach', episode([far, far], reason='step_limit'), loop) == 'step_limit'
+
+
+def test_the_campaign_table_pairs_each_prediction_with_the_machine_and_ranks_them(tmp_path):
+    """tools/pretest_campaign.py --collect: a row per machine x variant x decoding, gaps in points, Spearman."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location('campaign', Path(__file__).resolve().parents[2]
+                                                  / 'tools/pretest_campaign.py')
+    campaign = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(campaign)
+    rows = [{'machine': m, 'excitation_s': 120.0, 'machine_success': t, 'fitted_success': f, 'eq1_success': e,
+             'machine_adapted_success': ta, 'fitted_adapted_success': fa, 'decision': 'go',
+             'open_loop_passes': {'paper_eq1': False, 'fitted': False}, 'steps_s': {'fit': 1.0}}
+            for m, t, f, e, ta, fa in (('worn', [0, 20], [1, 20], [20, 20], [19, 20], [20, 20]),
+                                       ('new', [18, 20], [20, 20], [20, 20], [20, 20], [20, 20]))]
+    (tmp_path / 'a').mkdir()
+    (tmp_path / 'a' / 'campaign.json').write_text(json.dumps(rows))
+    got = campaign.collect([f'ship={tmp_path / "a"}'])
+    assert [(r['machine'], r['decoding']) for r in got] == [('worn', 'as trained'), ('worn', 'decoded'),
+                                                            ('new', 'as trained'), ('new', 'decoded')]
+    assert got[1]['eq1'] is None and got[0]['open_loop'] is False
+    text = campaign.collect_markdown(got)
+    assert '| worn | ship | as trained | 0/20 (0 %) | 1/20 (5 %) | +5 | 20/20 (100 %) | +100 | fail |' in text
+    assert 'fitted model: 4 rows, 4 within 10 points of the machine, largest gap 10 points' in text
+    assert 'Eq. 1 fit: 2 rows, 1 within 10 points of the machine, largest gap 100 points' in text
+    with pytest.raises(SystemExit, match='VARIANT=DIR'):
+        campaign.collect([str(tmp_path / 'a')])
