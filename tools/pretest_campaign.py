@@ -36,7 +36,8 @@ def run_one(args: argparse.Namespace, machine: str, seconds: float) -> dict:
     steps = int(round(seconds / episodes / 0.1))
     excite(machine, out / 'bags', ExcitationConfig(episodes=episodes, steps=steps, seed=args.seed), overwrite=True)
     cfg = PretestConfig(model=args.model, episodes=args.episodes, seed_base=args.seed_base, adapt=True,
-                        truth=machine, threads=args.threads, threshold=args.threshold, max_steps=args.max_steps)
+                        truth=None if args.no_truth else machine, eq1=not args.no_eq1, threads=args.threads,
+                        threshold=args.threshold, max_steps=args.max_steps)
     r = pretest(args.policy, [out / 'bags'], out, cfg, data=args.data, progress=True)
     rows = r['closed_loop']
     return {'machine': machine, 'excitation_s': r['excitation_s'],
@@ -126,6 +127,9 @@ def main() -> None:
     p.add_argument('--threshold', type=float, default=0.7)
     p.add_argument('--threads', type=int, default=1)
     p.add_argument('--max-steps', type=int, help="closed-loop step limit (default: the task's)")
+    p.add_argument('--no-truth', action='store_true', help='predictions only (the machine rows of another '
+                   'excitation length are the same: same policy, starts and machine)')
+    p.add_argument('--no-eq1', action='store_true', help='skip the Eq. 1 row')
     p.add_argument('-o', '--out', default='runs/pretest_campaign')
     args = p.parse_args()
     if args.collect:
