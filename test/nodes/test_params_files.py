@@ -102,8 +102,16 @@ def _get_parameters(ros: RosContext, node: str, proc: subprocess.Popen, names: l
     """The values ``names`` hold in the running ``node`` (its ~/get_parameters service); fails if it exits."""
     client = ros.node(f'probe_{node}').create_client(GetParameters, f'/{node}/get_parameters')
     ros.spin_until(lambda: client.service_is_ready() or proc.poll() is not None, 120, f'/{node}/get_parameters')
-    future = client.call_async(GetParameters.Request(names=names))
-    ros.spin_until(lambda: future.done() or proc.poll() is not None, 60, f'/{node}/get_parameters answer')
+    # a request sent the moment the service is discovered can lose its response (the server has not matched the
+    # client's reply reader yet: a DDS service race seen once in a full suite): ask again every 5 s, for 60 s
+    for attempt in range(12):
+        future = client.call_async(GetParameters.Request(names=names))
+        try:
+            ros.spin_until(lambda f=future: f.done() or proc.poll() is not None, 5, f"/{node}/get_parameters answer")
+            break
+        except AssertionError:
+            if attempt == 11:
+                raise
     if proc.poll() is not None:
         raise AssertionError(f'{node} exited with {proc.returncode}:\n{proc.communicate()[0][-3000:]}')
     return dict(zip(names, (parameter_value_to_python(v) for v in future.result().values)))
