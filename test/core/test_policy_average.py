@@ -22,7 +22,7 @@ def member(seed: int, **changes) -> PolicyRunner:
     cfg = PolicyConfig(**{**dict(image_height=32, image_width=32, chunk_size=5, hidden_dim=32, num_heads=4,
                                  ff_dim=64, encoder_layers=1, decoder_layers=1, cvae_encoder_layers=1,
                                  backbone_base_width=8, norm_groups=4, backbone_blocks=(1, 1, 1, 1), dropout=0.0,
-                                 valve_dead_zone=DZ), **changes})
+                                 valve_dead_zone=DZ, inference_autocast='none'), **changes})
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
     norm = Normalizer.fit([rng.normal(size=(40, 4))], [NEUTRAL + 3000 * rng.normal(size=(40, 4))],

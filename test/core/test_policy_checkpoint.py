@@ -19,7 +19,7 @@ H, W, K = 32, 48, 5
 def small_config(**changes) -> PolicyConfig:
     base = dict(image_streams=('camera', 'dig'), image_height=H, image_width=W, chunk_size=K, hidden_dim=32,
                 num_heads=4, ff_dim=64, encoder_layers=1, decoder_layers=1, cvae_encoder_layers=1,
-                backbone_base_width=8, norm_groups=4)
+                backbone_base_width=8, norm_groups=4, inference_autocast='none')  # exact numbers: fp32
     base.update(changes)
     return PolicyConfig(**base)
 

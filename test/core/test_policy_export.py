@@ -4,6 +4,7 @@ the numeric mode chosen for the machine, and the errors of bad exports."""
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 
@@ -19,7 +20,7 @@ from exact.policy.export import CHECK_TOLERANCE, check_export, load_policy, read
 from exact.policy.inference import PolicyAverage, PolicyRunner
 from exact.policy.model.act import build_act
 from exact.policy.normalize import Normalizer
-from exact.policy.runtime import PolicyGraph, TorchEngine, native_bf16, resolve_autocast
+from exact.policy.runtime import BF16_MARGIN, PolicyGraph, TorchEngine, native_bf16, resolve_autocast
 
 torch.set_num_threads(1)
 
@@ -135,8 +136,14 @@ def test_auto_numerics_pick_fp32_where_bf16_is_not_native(exported):
     assert mode in ('none', 'bfloat16') and reason.startswith('auto: ')
     if not native:  # e.g. the AMD EPYC of CI: bf16 would be emulated, several times slower
         assert mode == 'none' and 'neither amx_bf16 nor avx512_bf16' in reason
-    else:  # timed: the reason carries both numbers
+    else:  # timed: the reason carries both numbers, and bf16 only where it was clearly faster
         assert 'fp32' in reason and 'bf16' in reason and 'ms' in reason
+        fp32_ms, bf16_ms = (float(x) for x in re.findall(r'fp32 ([0-9.]+) ms, bf16 ([0-9.]+) ms', reason)[0])
+        slack = 0.1  # both printed to 0.1 ms
+        if mode == 'bfloat16':
+            assert bf16_ms <= BF16_MARGIN * fp32_ms + slack, reason
+        else:
+            assert bf16_ms >= BF16_MARGIN * fp32_ms - slack, reason
     assert resolve_autocast('bfloat16', graph, torch.device('cpu')) == ('bfloat16', 'as configured')
     with pytest.raises(ValueError, match="inference_autocast: 'fp16'"):
         resolve_autocast('fp16', graph, torch.device('cpu'))

@@ -27,7 +27,7 @@ def tiny(**changes) -> PolicyConfig:
     return PolicyConfig(**{**dict(image_height=32, image_width=32, chunk_size=5, hidden_dim=32, num_heads=4,
                                   ff_dim=64, encoder_layers=1, decoder_layers=1, cvae_encoder_layers=1,
                                   backbone_base_width=8, norm_groups=4, backbone_blocks=(1, 1, 1, 1), dropout=0.0,
-                                  valve_dead_zone=(0.2, 0.15, 0.18, 0.2)), **changes})
+                                  valve_dead_zone=(0.2, 0.15, 0.18, 0.2), inference_autocast='none'), **changes})
 
 
 def episode(seed: int, steps: int = 40) -> EpisodeArrays:

@@ -18,7 +18,7 @@ H, W, K = 32, 48, 6
 def small_config(**changes) -> PolicyConfig:
     base = dict(image_height=H, image_width=W, chunk_size=K, hidden_dim=32, num_heads=4, ff_dim=64,
                 encoder_layers=2, decoder_layers=2, cvae_encoder_layers=1, backbone_base_width=8, norm_groups=4,
-                dropout=0.0)
+                dropout=0.0, inference_autocast='none')  # exact numbers: fp32 (auto may time bf16 faster)
     base.update(changes)
     return PolicyConfig(**base)
 

@@ -132,7 +132,7 @@ class PolicyConfig:
             (query every ``chunk_size`` steps and run each chunk open loop).
         device: torch device string of the model ('cpu', 'cuda', 'cuda:1', ...).
         inference_autocast: 'auto' (the default: bf16 only where the device computes it natively -- CPU flags
-            amx_bf16 / avx512_bf16, a CUDA device with bf16 -- and a timing at start finds it faster; fp32
+            amx_bf16 / avx512_bf16, a CUDA device with bf16 -- and a timing at start finds it >= 20 % faster; fp32
             elsewhere, ``exact.policy.runtime.resolve_autocast``), 'none' (fp32) or 'bfloat16' (torch.autocast).
         channels_last: Keep the backbone in channels-last memory format (``build_act`` and ``PolicyRunner``;
             faster convolutions on CPU, same results up to rounding).

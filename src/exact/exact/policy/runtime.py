@@ -115,10 +115,16 @@ def native_bf16(device: torch.device) -> tuple[bool, str]:
     return False, 'CPU has neither amx_bf16 nor avx512_bf16 (bf16 would run emulated)'
 
 
+#: bf16 is chosen by 'auto' only when its forward takes less than this share of fp32's
+BF16_MARGIN = 0.8
+
+
 def resolve_autocast(requested: str, graph: PolicyGraph, device: torch.device, channels_last: bool = False,
                      repeats: int = 3) -> tuple[str, str]:
     """``requested`` ('auto', 'none', 'bfloat16') -> (mode, reason). 'auto': 'bfloat16' only if the device has
-    native bf16 and a timing of both modes (after one warm-up each, median of ``repeats``) finds it faster."""
+    native bf16 and a timing of both modes (after one warm-up each, median of ``repeats``) finds it faster by
+    ``BF16_MARGIN``: where the two time alike (small models, a few ms), a coin flip of the timing must not decide
+    the numerics (a CI run once got bf16 for a 1 ms model and 3 significant digits in a test)."""
     if requested not in NUMERICS:
         raise ValueError(f'inference_autocast: {requested!r} is not one of {list(NUMERICS)}')
     if requested != 'auto':
@@ -132,7 +138,7 @@ def resolve_autocast(requested: str, graph: PolicyGraph, device: torch.device, c
         engine = TorchEngine(graph, device, mode, channels_last)
         engine(state, images)
         times[mode] = float(np.median([_timed(engine, state, images) for _ in range(repeats)]))
-    mode = 'bfloat16' if times['bfloat16'] < times['none'] else 'none'
+    mode = 'bfloat16' if times['bfloat16'] < BF16_MARGIN * times['none'] else 'none'
     return mode, (f'auto: {"bf16" if mode == "bfloat16" else "fp32"} ({why}; forward fp32 '
                   f'{1e3 * times["none"]:.1f} ms, bf16 {1e3 * times["bfloat16"]:.1f} ms)')
 
