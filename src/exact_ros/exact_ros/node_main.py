@@ -107,7 +107,6 @@ def run_node(factory: Callable[[], Node], name: str, args=None, startup_errors: 
             raise
         log.error(f'start failed: {exc}')
         return 1
-    rc = 0
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -117,12 +116,12 @@ def run_node(factory: Callable[[], Node], name: str, args=None, startup_errors: 
             raise
         log.info(f'shutdown raced a callback ({type(exc).__name__}: {exc}): clean exit')
     finally:
-        rc = _close(node, on_exit, log)
-    return rc
+        _close(node, on_exit, log)
+    return 0
 
 
-def _close(node: Node, on_exit: Callable[[Node], None] | None, log) -> int:
-    """``on_exit`` then destroy the node; an error in either during a shutdown is logged, not raised (-> 0)."""
+def _close(node: Node, on_exit: Callable[[Node], None] | None, log) -> None:
+    """``on_exit`` then destroy the node; an error in either during a shutdown is logged, not raised."""
     for what, step in (('on_exit', on_exit), ('destroy_node', lambda n: n.destroy_node())):
         if step is None:
             continue
@@ -135,4 +134,3 @@ def _close(node: Node, on_exit: Callable[[Node], None] | None, log) -> int:
                 raise
             log.warning(f'{what} during shutdown: {type(exc).__name__}: {exc}')
     try_shutdown()
-    return 0
