@@ -102,6 +102,11 @@ def make_temperature(t: float, celsius: float, variance: float = 0.0, frame_id: 
     return T(header=header(t, frame_id), temperature=float(celsius), variance=float(variance))
 
 
+def make_float64(value: float):
+    """std_msgs/Float64 (no header: write it with ``log_time_ns``), e.g. the payload of ``schema.PAYLOAD``."""
+    return typestore().types[schema.FLOAT64_TYPE](data=float(value))
+
+
 def make_compressed_image(t: float, rgb: np.ndarray, fmt: str = 'jpeg', quality: int = 90,
                           frame_id: str = schema.FRAME_CAMERA):
     """sensor_msgs/CompressedImage from an RGB uint8 (H, W, 3) array."""

@@ -20,6 +20,8 @@ from __future__ import annotations
 JOINT_STATES = '/excavator/joint_states'
 VALVE_CMD = '/excavator/valve_cmd'
 OIL_TEMPERATURE = '/excavator/oil_temperature'
+#: Soil in the bucket [m^3] (an onboard weighing system; the virtual excavator's own), std_msgs/Float64 ``data``
+PAYLOAD = '/excavator/payload'
 JOINT_TARGET = '/excavator/joint_target'
 RC_VALVE_CMD = '/rc/valve_cmd'
 CAMERA_FRONT = '/camera/front/image_raw/compressed'
@@ -33,6 +35,7 @@ COMPRESSED_IMAGE_TYPE = 'sensor_msgs/msg/CompressedImage'
 IMAGE_TYPE = 'sensor_msgs/msg/Image'
 POINT_CLOUD_TYPE = 'sensor_msgs/msg/PointCloud2'
 TEMPERATURE_TYPE = 'sensor_msgs/msg/Temperature'
+FLOAT64_TYPE = 'std_msgs/msg/Float64'
 ACTION_CHUNK_TYPE = 'exact_msgs/msg/ActionChunk'
 BRIDGE_STATUS_TYPE = 'exact_msgs/msg/BridgeStatus'
 

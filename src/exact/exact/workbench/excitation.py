@@ -6,7 +6,11 @@ range (angle dependence), returning to neutral now and then. ``excite`` does tha
 ``exact.sim.excavator.VirtualExcavator`` with any plant (a shipped plant, a model YAML, a spec such as
 ``paper_linear+delay@boom(delay_s=0.3)``) and records one bag per episode in the schema
 (``/excavator/joint_states`` with the measured positions, ``/excavator/valve_cmd``,
-``/excavator/oil_temperature``), exactly as a recording of the real machine would look. The oil temperature
+``/excavator/oil_temperature``, ``/excavator/payload``: the soil the bucket picked up on the way, as an onboard
+weighing system reports it), exactly as a recording of the real machine would look. The payload matters: the
+bucket scoops soil when it sweeps through the terrain and carries it for the rest of the episode, and a machine
+whose boom slows with load is fitted with a wider dead zone and a weaker boom when the fit cannot see it (0.156
+for 0.150 on ``heavy_bucket``; ``exact pretest`` reads the topic). The oil temperature
 follows the virtual excavator's heat balance (``exact.sim.oil``, ``ExcitationConfig.oil``); ``oil_start_c``
 spreads the episodes' start temperatures over a range (a session over a warm-up: the first episode coldest).
 The operator keeps every joint clear of its limits: it knows which way each lever moves its joint (probed once
@@ -193,6 +197,8 @@ def excite(plant: ValveModel | str, out_dir: str | Path, config: ExcitationConfi
                 bag.write(schema.JOINT_STATES, bagio.make_joint_state(t, q_meas))
                 bag.write(schema.VALVE_CMD, bagio.make_valve_command(t, valve))
                 bag.write(schema.OIL_TEMPERATURE, bagio.make_temperature(t, sim.oil_temperature))
+                bag.write(schema.PAYLOAD, bagio.make_float64(sim.payload), log_time_ns=int(round(t * 1e9)),
+                          msgtype=schema.FLOAT64_TYPE)
                 info = sim.step(valve)
                 limit_steps += int(info.at_limit.any())
                 steps += 1

@@ -397,7 +397,14 @@ def _base_line(src: ValveModel, data: SegmentSet, given: set[str], fix: Sequence
 
 def _delay_neighbours(work: ValveModel, result: Refined, names: list[str], data: SegmentSet, given: set[str],
                       fix: Sequence[str]) -> ValveModel:
-    """Step 3's delay check: every fitted delay one step either side, kept per joint where it fits better."""
+    """Step 3's delay check: every fitted delay one step either side, kept per joint where it fits better.
+
+    Each shift is tried twice: the other parameters refined from where they are, and with the joint's spool lag
+    moved the other way by the same time (``_lag_traded``). A pure delay and a first-order lag look alike in
+    the one-step error (delay + tau is the response's effective delay), so a delay fitted before the lag can
+    absorb it and leave the lag at its bound of 0, a local minimum that refining from there does not leave
+    (seen on a boom: 0.26 s with no lag for the machine's 0.2 s with tau 0.15 s).
+    """
     discrete = _swept(work, given, fix)
     for step in (-1, 1) if discrete else ():
         trial = work.copy()
@@ -411,14 +418,37 @@ def _delay_neighbours(work: ValveModel, result: Refined, names: list[str], data:
         if not vals:
             continue
         trial.set_params(vals)
-        tr = refine(trial, names, data, max_nfev=60)
-        better = [j for j in range(4) if tr.rss[j] < result.rss[j] * (1 - 1e-9)]
-        if better and not is_coupled(work, names):
-            copy_joints(work, tr.model, better)
-            result = Refined(work, data.rss(work))
-        elif better and tr.rss.sum() < result.rss.sum():
-            work, result = tr.model, tr
+        for start in (trial, _lag_traded(trial, work, vals, names)):
+            if start is None:
+                continue
+            tr = refine(start, names, data, max_nfev=60)
+            better = [j for j in range(4) if tr.rss[j] < result.rss[j] * (1 - 1e-9)]
+            if better and not is_coupled(work, names):
+                copy_joints(work, tr.model, better)
+                result = Refined(work, data.rss(work))
+            elif better and tr.rss.sum() < result.rss.sum():
+                work, result = tr.model, tr
     return work
+
+
+def _lag_traded(trial: ValveModel, work: ValveModel, shifted: dict[str, float], names: list[str]
+                ) -> ValveModel | None:
+    """``trial`` (delays shifted) with each shifted joint's free lag time constants moved by minus the shift
+    (within their bounds), or None where no joint has a free lag."""
+    params = trial.params()
+    before = work.params()
+    trade = {}
+    for k, v in shifted.items():
+        joint = k.split('.')[1] if k.count('.') == 2 else None
+        for lag in [n for n in names if joint and n.endswith(f'.{joint}.tau_s') and n.startswith('lag')]:
+            spec_l = trial.param_spec(lag)
+            trade[lag] = min(max(params[lag] - (v - before[k]), spec_l.lower), spec_l.upper)
+    trade = {k: v for k, v in trade.items() if abs(v - params[k]) > 1e-12}
+    if not trade:
+        return None
+    out = trial.copy()
+    out.set_params(trade)
+    return out
 
 
 def _swept(work: ValveModel, given: set[str], fix: Sequence[str]) -> list[str]:

@@ -41,6 +41,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         'cloning) on the same data')
     parser.add_argument('--execution', nargs='+', default=[], metavar='SPEC', help='extra rows: executions of the '
                         'checkpoint, e.g. horizon:h=5 ensemble:m=0.1 off (see exact.policy.execution)')
+    parser.add_argument('--act-execution', metavar='SPEC', help="the 'act' row runs this execution instead of the "
+                        "checkpoint's own (as act_policy -p execution:=SPEC), e.g. ensemble:m=0.01")
     parser.add_argument('--plant', default='realistic', help='closed-loop valve model: plant name or YAML '
                         '(default realistic)')
     parser.add_argument('--render-resolution', type=_resolution, metavar='HxW', help='closed-loop render size '
@@ -87,6 +89,7 @@ def run(args: argparse.Namespace) -> int:
                            still_s=args.still_s, operator_reference=not args.no_operator_reference,
                            device=args.device or 'cpu', threads=args.threads, backend=args.backend,
                            autocast=args.autocast, input_size=args.input_size, machine_model=args.machine_model,
+                           act_execution=args.act_execution,
                            progress=not args.no_progress)
     except (BagError, CheckpointError, ConfigError, FileNotFoundError, ValueError) as exc:
         print(f'exact eval: {exc}', file=sys.stderr)

@@ -196,7 +196,7 @@ def evaluate(checkpoint: str | Path | Sequence[str | Path], data: str | Path | S
              jpeg_quality: int = 90, max_steps: int | None = None, still_s: float = 2.0,
              operator_reference: bool = True, device: str = 'cpu', threads: int | None = None,
              backend: str = 'torch', autocast: str | None = None, input_size: tuple[int, int] | None = None,
-             machine_model: str | Path | None = None, report: bool = True,
+             machine_model: str | Path | None = None, act_execution: str | None = None, report: bool = True,
              progress: bool = False) -> dict[str, Any]:
     """Evaluate a checkpoint on its data by both protocols; write the metrics JSON, figures and report.
 
@@ -225,6 +225,8 @@ def evaluate(checkpoint: str | Path | Sequence[str | Path], data: str | Path | S
             graph (``exact.policy.runtime.PolicyGraph``; frames of other sizes are resized to it first).
         machine_model: Fitted valve model (YAML) of the machine: every valve row decodes its commands for it
             (``exact.policy.decoding``; offline and closed loop); None: the training plant's decoding.
+        act_execution: Execution spec of the 'act' row (as ``act_policy -p execution:=SPEC``, e.g.
+            'ensemble:m=0.01'); None: the checkpoint's own (``temporal_ensemble_m`` and ``_mode``).
         report: Write the figures and ``report.html``.
         progress: tqdm bars on stderr.
 
@@ -245,7 +247,7 @@ def evaluate(checkpoint: str | Path | Sequence[str | Path], data: str | Path | S
                                   render_resolution=render_resolution, lidar_beams=lidar_beams,
                                   jpeg_quality=jpeg_quality, max_steps=max_steps, still_s=still_s)
     rows = build_rows(policy, baselines=baselines, baseline_chunk1=baseline_chunk1, executions=executions,
-                      device=device)
+                      act_execution=act_execution, device=device)
     decoding = None
     if machine_model and policy.checkpoint.config.action_mode == 'valve':
         decoding = machine_decoding(machine_model, dead_zone=policy.checkpoint.config.valve_dead_zone)
@@ -287,14 +289,22 @@ def load_policy(checkpoint: str | Path | Sequence[str | Path], task: str | None 
 
 
 def build_rows(policy: Policy, *, baselines: bool = False, baseline_chunk1: str | Path | None = None,
-               executions: Sequence[str] = (), device: str = 'cpu') -> list[Row]:
+               executions: Sequence[str] = (), act_execution: str | None = None,
+               device: str = 'cpu') -> list[Row]:
     """The rows stage: the checkpoint as configured ('act'; with ``baselines`` plain ACT, its configuration if that
-    differs, ensembling off and ``default_change``), the chunk-1 baseline and one row per execution spec."""
+    differs, ensembling off and ``default_change``), the chunk-1 baseline and one row per execution spec.
+    ``act_execution``: the 'act' row runs this execution spec instead (not with ``baselines``)."""
     ckpt, members, cfg = policy.checkpoint, policy.members, policy.checkpoint.config
     act = f'ACT (average of {1 + len(members)})' if members else 'ACT'
     # with --baselines 'act' is plain ACT (its ensembling weights, ACT_M); a config that executes otherwise gets
     # its own row next to it
     rows = [Row('act', act, ckpt, Execution('ensemble', m=ACT_M) if baselines else Execution('config'), members)]
+    if act_execution:
+        if baselines:
+            raise EvalError('act_execution: not with baselines (their act row is plain ACT)')
+        spec = parse_execution(act_execution)
+        spec.build(cfg.chunk_size, cfg.temporal_ensemble_m, cfg.temporal_ensemble_mode)  # checks the horizon
+        rows = [Row('act', f'{act}, {spec.spec}', ckpt, spec, members)]
     specs = [parse_execution(s) for s in executions]
     if baselines:
         if (cfg.temporal_ensemble_mode, cfg.temporal_ensemble_m) != ('ensemble', ACT_M):

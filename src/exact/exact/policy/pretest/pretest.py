@@ -45,6 +45,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from exact.data import bagio, schema
 from exact.hydraulics import save_model
 from exact.jsonutil import json_safe
 from exact.operators.criteria import REACH_TOLERANCE
@@ -152,10 +153,23 @@ class Timings:
 
 
 def load_measurements(bags: Sequence[str | Path], signals: Sequence[str] = (), holdout: float = 0.25) -> Any:
-    """The machine's bags as a workbench ``Dataset`` (checked; errors name the bag and topic)."""
+    """The machine's bags as a workbench ``Dataset`` (checked; errors name the bag and topic). The payload
+    (``schema.PAYLOAD``, the onboard weighing) is read where the first bag has it and ``signals`` name none."""
     from exact.workbench.data import LoadOptions, SignalSpec, load_dataset
 
-    return load_dataset(list(bags), LoadOptions(holdout=holdout, signals=tuple(SignalSpec.parse(s) for s in signals)))
+    specs = [SignalSpec.parse(s) for s in signals]
+    paths = bagio.bag_paths(bags)
+    if paths and not any(s.name == 'payload' for s in specs) and schema.PAYLOAD in bagio.bag_topics(paths[0]):
+        specs.append(SignalSpec('payload', schema.PAYLOAD, 'data'))
+    return load_dataset(list(bags), LoadOptions(holdout=holdout, signals=tuple(specs)))
+
+
+def standard_spec(ds: Any) -> str:
+    """Round 0 of ``AUTO`` for these data: ``STANDARD_SPEC``, with ``payload`` where the bags measured a load
+    (an unmeasured load biases the boom: a dead zone 0.6 points wide and a weaker lift on ``heavy_bucket``)."""
+    if ds.has_payload and any(float(np.nanmax(seg.payload, initial=0.0)) > 0.0 for seg in ds.segments):
+        return STANDARD_SPEC.replace('+flow_sharing', '+payload+flow_sharing')
+    return STANDARD_SPEC
 
 
 def heldout_rmse(model: Any, ds: Any) -> list[float]:
@@ -186,7 +200,7 @@ def fit_machine(ds: Any, spec: str, rounds: int, out: Path, progress: bool = Fal
     if spec != AUTO:
         path, _ = fit(spec, 'fitted')
         return path, history
-    path, best = fit(STANDARD_SPEC, 'round0')
+    path, best = fit(standard_spec(ds), 'round0')
     with tqdm(total=rounds, desc='fit (diagnose rounds)', unit='round', disable=not progress,
               dynamic_ncols=True) as bar:
         for r in range(1, rounds + 1):
