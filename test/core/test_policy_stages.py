@@ -160,6 +160,13 @@ def test_load_policy_and_build_rows(run_dir):
     assert rows[0].execution.spec == 'ensemble:m=0.01' and rows[1].execution.spec == 'off'
     with pytest.raises(ValueError, match='horizon 9 exceeds'):
         ev.build_rows(policy, executions=['horizon:h=9'])
+    # --act-execution: the one 'act' row runs that execution (as act_policy -p execution:=SPEC)
+    rows = ev.build_rows(policy, act_execution='ensemble:m=-0.2', executions=['off'])
+    assert [r.name for r in rows] == ['act', 'act_off'] and rows[0].execution.spec == 'ensemble:m=-0.2'
+    with pytest.raises(ev.EvalError, match='act_execution: not with baselines'):
+        ev.build_rows(policy, baselines=True, act_execution='off')
+    with pytest.raises(ValueError, match='horizon 9 exceeds'):
+        ev.build_rows(policy, act_execution='horizon:h=9')
 
 
 def test_load_held_out_and_the_offline_protocol(run_dir, sim_bags):
