@@ -29,18 +29,37 @@ from exact.workbench import ExcitationConfig, excite
 EPISODE_S = 30.0  # one excitation bag [s] (exact model excite's default 300 steps)
 
 
+#: Rows ``--reuse`` takes from an earlier campaign: they depend on the policy, the starts and the machine only
+#: (the machine as trained; Eq. 1 fitted to the same excitation), not on the fitted model.
+REUSABLE = ('machine', 'eq1')
+
+
+def reused(folders: list[str], machine: str, seconds: float, episodes: int) -> dict:
+    """The ``REUSABLE`` rows of ``machine`` at ``seconds`` with ``episodes`` starts from earlier campaigns."""
+    found = {}
+    for folder in folders:
+        for r in json.loads((Path(folder) / 'campaign.json').read_text()):
+            if r['machine'] == machine and abs(r['excitation_s'] - seconds) < 1e-6:
+                found.update({f'{n}_success': r[f'{n}_success'] for n in REUSABLE
+                              if r.get(f'{n}_success') and r[f'{n}_success'][1] == episodes})
+    return found
+
+
 def run_one(args: argparse.Namespace, machine: str, seconds: float) -> dict:
     """Excite ``machine`` for ``seconds`` and pretest the policy against it -> the row of the table."""
     out = Path(args.out) / f'{machine}_{seconds:g}s'
     episodes = max(1, math.ceil(seconds / EPISODE_S))
     steps = int(round(seconds / episodes / 0.1))
     excite(machine, out / 'bags', ExcitationConfig(episodes=episodes, steps=steps, seed=args.seed), overwrite=True)
+    old = reused(args.reuse, machine, seconds, args.episodes) if args.reuse else {}
     cfg = PretestConfig(model=args.model, episodes=args.episodes, seed_base=args.seed_base, adapt=True,
                         truth=None if args.no_truth else machine, eq1=not args.no_eq1, threads=args.threads,
-                        threshold=args.threshold, max_steps=args.max_steps)
+                        threshold=args.threshold, max_steps=args.max_steps,
+                        skip_rows=tuple(n for n in REUSABLE if f'{n}_success' in old))
     r = pretest(args.policy, [out / 'bags'], out, cfg, data=args.data, progress=True)
     rows = r['closed_loop']
-    return {'machine': machine, 'excitation_s': r['excitation_s'],
+    return {'machine': machine, 'excitation_s': r['excitation_s'], **old,
+            'reused_from': list(args.reuse) if old else [],
             **{f'{name}_success': [rows[name]['successes'], rows[name]['episodes']] for name in rows},
             'decision': r['verdict']['decision'],
             'open_loop_passes': {k: v['passes'] for k, v in r['open_loop'].items()},
@@ -130,6 +149,8 @@ def main() -> None:
     p.add_argument('--no-truth', action='store_true', help='predictions only (the machine rows of another '
                    'excitation length are the same: same policy, starts and machine)')
     p.add_argument('--no-eq1', action='store_true', help='skip the Eq. 1 row')
+    p.add_argument('--reuse', nargs='+', default=[], metavar='DIR', help='earlier campaigns of the same policy and '
+                   'starts: their machine (as trained) and Eq. 1 rows are taken, not run again')
     p.add_argument('-o', '--out', default='runs/pretest_campaign')
     args = p.parse_args()
     if args.collect:

@@ -80,6 +80,18 @@ def test_pretest_fits_the_machine_runs_every_row_and_reports(setup):
     assert 'DECISION' in text and 'fitted_adapted' in text
 
 
+def test_skipped_rows_are_not_run(setup):
+    from exact.policy.eval.evaluate import load_policy
+    from exact.policy.pretest.pretest import closed_loop_rows
+
+    policy = load_policy(setup / 'run')
+    model = 'params/plants/worn.yaml'
+    cfg = PretestConfig(adapt=True, truth='worn', skip_rows=('machine', 'eq1'))
+    rows = closed_loop_rows(policy, Path(model), Path(model), cfg)
+    assert [r.name for r, _ in rows] == ['fitted', 'fitted_adapted', 'machine_adapted']
+    assert [plant for _, plant in rows] == [model, model, 'worn']
+
+
 def test_the_command_line_names_bad_input(setup, tmp_path):
     cmd = [sys.executable, '-m', 'exact', 'pretest', '--policy', str(setup / 'run'), '--bags', str(tmp_path / 'none'),
            '-o', str(tmp_path / 'o'), '--no-progress']
@@ -132,3 +144,10 @@ def test_the_campaign_table_pairs_each_prediction_with_the_machine_and_ranks_the
     assert 'Eq. 1 fit: 2 rows, 1 within 10 points of the machine, largest gap 100 points' in text
     with pytest.raises(SystemExit, match='VARIANT=DIR'):
         campaign.collect([str(tmp_path / 'a')])
+    # --reuse: the machine's and Eq. 1's rows of the same machine, excitation and number of starts only
+    assert campaign.reused([str(tmp_path / 'a')], 'worn', 120.0, 20) == {'machine_success': [0, 20],
+                                                                         'eq1_success': [20, 20]}
+    assert campaign.reused([str(tmp_path / 'a')], 'worn', 120.0, 50) == {}
+    assert campaign.reused([str(tmp_path / 'a')], 'worn', 60.0, 20) == {}
+    with pytest.raises(ValueError, match="skip_rows: \\['fitted'\\] not among"):
+        PretestConfig(skip_rows=('fitted',))

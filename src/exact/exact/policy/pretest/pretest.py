@@ -73,6 +73,8 @@ STANDARD_SPEC = 'linear+delay+lag+dead_zone+saturation+asymmetry+flow_sharing'
 #: A round must cut the mean held-out free-run error by this fraction to be kept.
 MIN_GAIN = 0.01
 RESULT_FILE = 'pretest.json'
+#: Closed-loop rows ``PretestConfig.skip_rows`` may leave out (the prediction, 'fitted', always runs).
+SKIPPABLE = ('fitted_adapted', 'eq1', 'machine', 'machine_adapted')
 #: Failure modes (``failure_mode``) and what each means.
 MODES: dict[str, str] = {
     'success': 'met the task criterion',
@@ -101,6 +103,8 @@ class PretestConfig:
         max_steps, still_s, render_resolution, jpeg_quality: closed-loop settings (``ClosedLoopConfig``);
             render_resolution None: the recorded demonstrations' size with ``data``, else the policy's input size.
         backend, threads, device: Inference (as ``exact eval``).
+        skip_rows: Closed-loop rows not to run (``SKIPPABLE``; e.g. the machine's own row, known from an earlier
+            pretest of the same policy, starts and machine).
     """
 
     model: str = AUTO
@@ -121,8 +125,12 @@ class PretestConfig:
     backend: str = 'torch'
     threads: int | None = None
     device: str = 'cpu'
+    skip_rows: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
+        bad = sorted(set(self.skip_rows) - set(SKIPPABLE))
+        if bad:
+            raise ValueError(f'skip_rows: {bad} not among the rows that can be skipped {list(SKIPPABLE)}')
         if self.episodes < 1:
             raise ValueError(f'episodes: must be >= 1, got {self.episodes}')
         if self.rounds < 0:
@@ -287,7 +295,7 @@ def closed_loop_rows(policy: Any, fitted: Path, eq1: Path | None, config: Pretes
         if decoding is not None:
             rows.append((row('machine_adapted', 'the machine, decoded for the fitted model', decoding),
                          config.truth))
-    return rows
+    return [(r, plant) for r, plant in rows if r.name not in config.skip_rows]
 
 
 def run_closed_loop(policy: Any, rows: list[tuple[Row, str]], config: PretestConfig, resolution: tuple[int, int],
