@@ -9,6 +9,7 @@ recorder:
       - /excavator/joint_states
       - /excavator/valve_cmd
       - /excavator/oil_temperature
+      - /excavator/payload
       - /excavator/joint_target
       - /rc/valve_cmd
       - /camera/front/image_raw/compressed

@@ -165,7 +165,8 @@ def test_recorder_records_a_live_graph_that_load_episode_reads(tmp_path):
         rec.close()
     assert subs[schema.JOINT_STATES] and subs[schema.VALVE_CMD]  # reliable publishers: reliable subscription
     assert not subs[schema.CAMERA_FRONT] and not subs[schema.ELEVATION_DIG]  # sensor QoS: best effort
-    assert set(subs) == {schema.JOINT_STATES, schema.VALVE_CMD, schema.OIL_TEMPERATURE, schema.CAMERA_FRONT,
+    assert set(subs) == {schema.JOINT_STATES, schema.VALVE_CMD, schema.OIL_TEMPERATURE, schema.PAYLOAD,
+                         schema.CAMERA_FRONT,
                          schema.LIDAR_POINTS, schema.ELEVATION_DIG, schema.ELEVATION_DUMP, schema.TF,
                          schema.TF_STATIC}  # no publisher: no subscription
     assert subs[schema.OIL_TEMPERATURE]  # reliable
@@ -174,6 +175,9 @@ def test_recorder_records_a_live_graph_that_load_episode_reads(tmp_path):
     oil = bagio.read_bag(out_bag, [schema.OIL_TEMPERATURE])[schema.OIL_TEMPERATURE]
     assert oil.msgtype == schema.TEMPERATURE_TYPE and len(oil) >= 14  # (the last step's may be in flight)
     assert {m.temperature for m in oil.values} == {50.0}  # a warm machine: held at the thermostat
+    payload = bagio.read_bag(out_bag, [schema.PAYLOAD])[schema.PAYLOAD]
+    assert payload.msgtype == schema.FLOAT64_TYPE and len(payload) >= 14 and subs[schema.PAYLOAD]
+    assert {m.data for m in payload.values} == {0.0}  # the bucket holds no soil in this graph
     assert ep.images['camera'][3].shape == (48, 64, 3) and ep.images['dig'][3].shape == (48, 64, 3)
     # the test's 10 Hz commands, not synchronised with the sim: from the first one the recorder got (it subscribes
     # once it discovers the publisher) every one sent is in the bag, none lost in between (how many align to a joint

@@ -16,6 +16,7 @@ import yaml
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CompressedImage, JointState
+from std_msgs.msg import Float64
 
 from exact.bridge import ValveCodec
 from exact.config import write_yaml
@@ -59,6 +60,8 @@ class SimRig:
         self.camera: list[CompressedImage] = []
         self.test.create_subscription(JointState, self.topic(schema.JOINT_STATES), self.joints.append, RELIABLE)
         self.test.create_subscription(CompressedImage, self.topic(schema.CAMERA_FRONT), self.camera.append, RELIABLE)
+        self.payloads: list[Float64] = []
+        self.test.create_subscription(Float64, self.topic(schema.PAYLOAD), self.payloads.append, RELIABLE)
         self.valve_pub = self.test.create_publisher(ValveCommand, self.topic(schema.VALVE_CMD), 10)
         self.target_pub = self.test.create_publisher(JointState, self.topic(schema.JOINT_TARGET), 10)
 
@@ -108,6 +111,9 @@ def test_constant_valve_command_follows_eq1_exactly_in_lockstep(make_rig):
     stamps = [bagio.stamp_seconds(m) for m in r.joints]
     assert np.all(np.diff(stamps) > 0) and r.joints[0].header.frame_id == schema.FRAME_BASE
     assert r.node.machine.step_index == 10
+    # the payload beside every joint state (the weighing system's reading; the bucket holds no soil here)
+    r.wait(lambda: len(r.payloads) >= 11, 'a payload message per step')
+    assert len(r.payloads) == 11 and r.payloads[-1].data == r.node.machine.sim.payload == 0.0
 
 
 def test_valve_frames_on_a_virtual_can_bus_move_it(make_rig):

@@ -20,7 +20,9 @@ joints with each joint state's stamp; with ``sensors: render``, ``/camera/front/
 Outputs, stamped with the node clock at the step (all messages of a step share one stamp):
 /excavator/joint_states (reliable, depth 10; measured positions and velocities), /excavator/oil_temperature
 (sensor_msgs/Temperature [degC], reliable, depth 10; the virtual excavator's oil, exact.sim.oil: held at the 50 degC
-thermostat, where the realistic plant's gains are those of its file) and, by ``sensors``:
+thermostat, where the realistic plant's gains are those of its file), /excavator/payload (std_msgs/Float64, the soil
+in the bucket [m^3], as an onboard weighing system; no header: the step's stamp is its receive time) and, by
+``sensors``:
 ``render``: /camera/front/image_raw/compressed (JPEG), /lidar/points (LiDAR frame 'lidar', every ``lidar_every``
 steps) and /elevation/dig, /elevation/dump (unless ``publish_elevation`` is false: then elevation_map_cropper makes
 them from /lidar/points); ``replay``: the topics ``replay_topics`` of the recorded episode ``replay_bag``, the bag's
@@ -47,6 +49,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import CompressedImage, Image, JointState, PointCloud2, Temperature
+from std_msgs.msg import Float64
 from std_srvs.srv import SetBool
 
 from exact.bridge import STATE_DISARMED, Heartbeat, ValveCodec, ValveFrame
@@ -162,6 +165,7 @@ class SimExcavator(Node):
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self._joints_pub = self.create_publisher(JointState, schema.JOINT_STATES, reliable)
         self._oil_pub = self.create_publisher(Temperature, schema.OIL_TEMPERATURE, reliable)
+        self._payload_pub = self.create_publisher(Float64, schema.PAYLOAD, reliable)
         self._pubs = {}
         c = self.machine.config
         if c.sensors == 'render':
@@ -327,6 +331,7 @@ class SimExcavator(Node):
         for pub, msg in msgs:
             msg.header.stamp = stamp
             pub.publish(msg)
+        self._payload_pub.publish(Float64(data=float(m.sim.payload)))
         if self.state is not None:
             self.state.publish_joints(m.measured, stamp)
         if m.replay_done and not self._replay_end_logged:
