@@ -52,7 +52,7 @@ def run_one(args: argparse.Namespace, machine: str, seconds: float) -> dict:
     steps = int(round(seconds / episodes / 0.1))
     excite(machine, out / 'bags', ExcitationConfig(episodes=episodes, steps=steps, seed=args.seed), overwrite=True)
     old = reused(args.reuse, machine, seconds, args.episodes) if args.reuse else {}
-    cfg = PretestConfig(model=args.model, episodes=args.episodes, seed_base=args.seed_base, adapt=True,
+    cfg = PretestConfig(model=args.model, episodes=args.episodes, seed_base=args.seed_base, adapt=not args.no_adapt,
                         truth=None if args.no_truth else machine, eq1=not args.no_eq1, threads=args.threads,
                         threshold=args.threshold, max_steps=args.max_steps,
                         skip_rows=tuple(n for n in REUSABLE if f'{n}_success' in old))
@@ -149,6 +149,7 @@ def main() -> None:
     p.add_argument('--no-truth', action='store_true', help='predictions only (the machine rows of another '
                    'excitation length are the same: same policy, starts and machine)')
     p.add_argument('--no-eq1', action='store_true', help='skip the Eq. 1 row')
+    p.add_argument('--no-adapt', action='store_true', help='skip the rows decoded for the fitted model')
     p.add_argument('--reuse', nargs='+', default=[], metavar='DIR', help='earlier campaigns of the same policy and '
                    'starts: their machine (as trained) and Eq. 1 rows are taken, not run again')
     p.add_argument('-o', '--out', default='runs/pretest_campaign')
