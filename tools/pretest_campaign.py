@@ -123,11 +123,13 @@ def collect_markdown(rows: list[dict]) -> str:
         have = [r for r in rows if r[name]]
         truth, pred = [_rate(r['truth']) for r in have], [_rate(r[name]) for r in have]
         gap = max((abs(a - b) for a, b in zip(truth, pred)), default=float('nan'))
-        rho = spearmanr(truth, pred).statistic if len(have) > 2 else float('nan')
+        constant = len(set(pred)) < 2 or len(set(truth)) < 2
+        rho = spearmanr(truth, pred).statistic if len(have) > 2 and not constant else float('nan')
+        rank = (f'Spearman rank correlation {rho:.2f}' if math.isfinite(rho) else
+                'rank correlation undefined (the same value in every row)' if constant else 'rank correlation -')
         within = sum(abs(a - b) <= 0.10 + 1e-9 for a, b in zip(truth, pred))
         out.append(f'- pretest on the {"fitted model" if name == "fitted" else "Eq. 1 fit"}: {len(have)} rows, '
-                   f'{within} within 10 points of the machine, largest gap {100 * gap:.0f} points, '
-                   f'Spearman rank correlation {rho:.2f}')
+                   f'{within} within 10 points of the machine, largest gap {100 * gap:.0f} points, {rank}')
     return '\n'.join(out) + '\n'
 
 

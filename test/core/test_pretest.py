@@ -141,7 +141,8 @@ def test_the_campaign_table_pairs_each_prediction_with_the_machine_and_ranks_the
     text = campaign.collect_markdown(got)
     assert '| worn | ship | as trained | 0/20 (0 %) | 1/20 (5 %) | +5 | 20/20 (100 %) | +100 | fail |' in text
     assert 'fitted model: 4 rows, 4 within 10 points of the machine, largest gap 10 points' in text
-    assert 'Eq. 1 fit: 2 rows, 1 within 10 points of the machine, largest gap 100 points' in text
+    assert 'Eq. 1 fit: 2 rows, 1 within 10 points of the machine, largest gap 100 points, rank correlation ' \
+        'undefined (the same value in every row)' in text  # Eq. 1 predicts 20/20 on both
     with pytest.raises(SystemExit, match='VARIANT=DIR'):
         campaign.collect([str(tmp_path / 'a')])
     # --reuse: the machine's and Eq. 1's rows of the same machine, excitation and number of starts only
