@@ -55,7 +55,7 @@ def run_one(args: argparse.Namespace, machine: str, seconds: float) -> dict:
     cfg = PretestConfig(model=args.model, episodes=args.episodes, seed_base=args.seed_base, adapt=not args.no_adapt,
                         truth=None if args.no_truth else machine, eq1=not args.no_eq1, threads=args.threads,
                         threshold=args.threshold, max_steps=args.max_steps,
-                        skip_rows=tuple(n for n in REUSABLE if f'{n}_success' in old))
+                        skip_rows=tuple(n for n in REUSABLE if f'{n}_success' in old), execution=args.execution)
     r = pretest(args.policy, [out / 'bags'], out, cfg, data=args.data, progress=True)
     rows = r['closed_loop']
     return {'machine': machine, 'excitation_s': r['excitation_s'], **old,
@@ -148,6 +148,8 @@ def main() -> None:
     p.add_argument('--threshold', type=float, default=0.7)
     p.add_argument('--threads', type=int, default=1)
     p.add_argument('--max-steps', type=int, help="closed-loop step limit (default: the task's)")
+    p.add_argument('--execution', metavar='SPEC', help="the policy's execution in every row (e.g. ensemble:m=0.01, "
+                   "the dig tasks' recipe; default: the checkpoint's)")
     p.add_argument('--no-truth', action='store_true', help='predictions only (the machine rows of another '
                    'excitation length are the same: same policy, starts and machine)')
     p.add_argument('--no-eq1', action='store_true', help='skip the Eq. 1 row')

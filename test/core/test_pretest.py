@@ -92,6 +92,20 @@ def test_skipped_rows_are_not_run(setup):
     assert [plant for _, plant in rows] == [model, model, 'worn']
 
 
+def test_an_execution_spec_runs_in_every_row_and_a_bad_one_is_named(setup):
+    from exact.policy.eval.evaluate import load_policy
+    from exact.policy.pretest.pretest import closed_loop_rows
+
+    policy = load_policy(setup / 'run')
+    model = Path('params/plants/worn.yaml')
+    rows = closed_loop_rows(policy, model, model, PretestConfig(adapt=True, truth='worn', execution='ensemble:m=0.01'))
+    assert {r.execution.spec for r, _ in rows} == {'ensemble:m=0.01'} and len(rows) == 5
+    default = closed_loop_rows(policy, model, model, PretestConfig(truth='worn'))
+    assert {r.execution.kind for r, _ in default} == {'config'}  # the checkpoint's own
+    with pytest.raises(ValueError, match="execution 'ensemble:q=1'"):
+        PretestConfig(execution='ensemble:q=1')
+
+
 def test_the_command_line_names_bad_input(setup, tmp_path):
     cmd = [sys.executable, '-m', 'exact', 'pretest', '--policy', str(setup / 'run'), '--bags', str(tmp_path / 'none'),
            '-o', str(tmp_path / 'o'), '--no-progress']

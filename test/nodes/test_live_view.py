@@ -117,7 +117,7 @@ def test_a_foxglove_client_receives_and_decodes_the_demo_graph(tmp_path: Path):
             client = FoxgloveClient(port, timeout=60)
             t0 = time.monotonic()
             while not all(got.values()) or not any(_moving(m) for m in got[schema.VALVE_CMD]):
-                assert time.monotonic() - t0 < 180, ({t: len(v) for t, v in got.items()}, graph.dead())
+                assert time.monotonic() - t0 < 180, _waiting_for(got, client, graph)
                 assert view.poll() is None, view.communicate()[0][-2000:]
                 event = client.poll()
                 if event is None:
@@ -152,6 +152,20 @@ def test_a_foxglove_client_receives_and_decodes_the_demo_graph(tmp_path: Path):
     names = {s.name for d in got['/diagnostics'] for s in d.status}
     assert any('valve path' in n for n in names), names  # can_bridge's; the simulator's may come too
     assert got['/can_bridge/status'][0].frames_sent >= 0
+
+
+def _waiting_for(got: dict, client: FoxgloveClient, graph: Graph) -> str:
+    """What the demo-graph test still waits for, named (pytest would truncate a dict of counts)."""
+    missing = [t for t, v in got.items() if not v]
+    moving = sum(_moving(m) for m in got[schema.VALVE_CMD])
+    advertised = sorted(ch['topic'] for ch in client.channels.values())
+    subscribed = sorted(s['topic'] for s in client.subs.values())
+    last = {s.name: f'{s.message} {[(v.key, v.value) for v in s.values][:8]}'
+            for d in got['/diagnostics'][-6:] for s in d.status}  # e.g. the policy's hold reasons and counters
+    logs = {p.name: p.read_text()[-600:] for p in sorted(graph.log_dir.glob('*.log'))} if graph.log_dir else {}
+    return (f'no message on {missing}; {moving}/{len(got[schema.VALVE_CMD])} valve commands moving; '
+            f'advertised {advertised}; subscribed {subscribed}; dead nodes {graph.dead()}; '
+            f'last diagnostics {last}; node logs {logs}')
 
 
 def _moving(m) -> bool:

@@ -53,6 +53,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         'this long [s] (default 2)')
     parser.add_argument('--render-resolution', type=_resolution, metavar='HxW', help="render size (default: the "
                         "--data bags', else the policy's input)")
+    parser.add_argument('--execution', metavar='SPEC', help="how the policy's chunks are executed in every row, as "
+                        "act_policy -p execution:=SPEC (e.g. ensemble:m=0.01, the dig tasks' recipe; default: the "
+                        "checkpoint's own)")
     parser.add_argument('--backend', choices=('torch', 'onnxruntime'), default='torch', help='inference runtime')
     parser.add_argument('--threads', type=int, help='torch CPU threads (use 1 on a shared machine)')
     parser.add_argument('--device', default='cpu', help='torch device (default cpu)')
@@ -74,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
                                eq1=not args.no_eq1, truth=args.truth, signals=tuple(args.signal),
                                holdout=args.holdout, max_steps=args.max_steps, still_s=args.still_s,
                                render_resolution=args.render_resolution, backend=args.backend,
-                               threads=args.threads, device=args.device)
+                               threads=args.threads, device=args.device, execution=args.execution)
         result = pretest(args.policy, args.bags, args.out, config, data=args.data, task=args.task,
                          progress=not args.no_progress)
     except (BagError, CheckpointError, ConfigError, FileNotFoundError, ValueError) as exc:

@@ -59,7 +59,7 @@ from exact.policy.eval.evaluate import (
 )
 from exact.policy.eval.metrics import wilson_interval
 from exact.policy.eval.protocols import ClosedLoop, ClosedLoopConfig, ClosedLoopEpisode, offline_protocol
-from exact.policy.execution import Execution
+from exact.policy.execution import Execution, parse_execution
 
 FORMAT = 'exact-pretest-1'
 #: ``model`` value that lets the workbench build the model (diagnose rounds).
@@ -105,6 +105,9 @@ class PretestConfig:
         backend, threads, device: Inference (as ``exact eval``).
         skip_rows: Closed-loop rows not to run (``SKIPPABLE``; e.g. the machine's own row, known from an earlier
             pretest of the same policy, starts and machine).
+        execution: How the policy's chunks are executed in every row (``exact.policy.execution`` spec, as
+            ``act_policy -p execution:=SPEC``, e.g. 'ensemble:m=0.01' of the dig tasks' recipe); None: the
+            checkpoint's own.
     """
 
     model: str = AUTO
@@ -126,8 +129,11 @@ class PretestConfig:
     threads: int | None = None
     device: str = 'cpu'
     skip_rows: tuple[str, ...] = ()
+    execution: str | None = None
 
     def __post_init__(self) -> None:
+        if self.execution is not None:
+            parse_execution(self.execution)  # ValueError naming the spec
         bad = sorted(set(self.skip_rows) - set(SKIPPABLE))
         if bad:
             raise ValueError(f'skip_rows: {bad} not among the rows that can be skipped {list(SKIPPABLE)}')
@@ -272,6 +278,11 @@ def run_row(policy: Any, row: Row, loop: ClosedLoop, device: str, progress: bool
     return eps, metrics
 
 
+def row_execution(config: PretestConfig) -> Execution:
+    """The execution of every row: ``config.execution``, else the checkpoint's own."""
+    return parse_execution(config.execution) if config.execution else Execution('config')
+
+
 def closed_loop_rows(policy: Any, fitted: Path, eq1: Path | None, config: PretestConfig) -> list[tuple[Row, str]]:
     """(row, plant) pairs of stage 4, in report order."""
     ckpt = policy.checkpoint
@@ -283,7 +294,7 @@ def closed_loop_rows(policy: Any, fitted: Path, eq1: Path | None, config: Pretes
     runtime = {'backend': config.backend, 'threads': config.threads, 'autocast': None, 'input_size': None}
 
     def row(name: str, label: str, dec: Any = None) -> Row:
-        return Row(name, label, ckpt, Execution('config'), policy.members, dict(runtime), dec)
+        return Row(name, label, ckpt, row_execution(config), policy.members, dict(runtime), dec)
 
     rows = [(row('fitted', 'fitted model (the prediction)'), str(fitted))]
     if decoding is not None:
@@ -330,7 +341,7 @@ def open_loop(policy: Any, data: Sequence[str | Path], fitted: Path, config: Pre
     for name, model in (('paper_eq1', held.valve_model), ('fitted', load_model(fitted))):
         held = dataclasses.replace(held, valve_model=model, valve_model_name=str(fitted) if name == 'fitted'
                                    else held.valve_model_name)
-        runner = Row('act', 'act', policy.checkpoint, Execution('config'), policy.members,
+        runner = Row('act', 'act', policy.checkpoint, row_execution(config), policy.members,
                      {'backend': config.backend, 'threads': config.threads}).runner(config.device)
         a = held.arrays
         res = offline_protocol(runner, a.joints, a.actions, a.images, a.streams, held.action_mode,
