@@ -74,7 +74,8 @@ def markdown(rows: list[dict]) -> str:
     for r in rows:
         cells = [f'{r[n + "_success"][0]}/{r[n + "_success"][1]}' if n + '_success' in r else '-' for n in names]
         ol = r['open_loop_passes']
-        ol_text = ' / '.join('pass' if ol.get(k) else 'fail' for k in ('paper_eq1', 'fitted')) if ol else '-'
+        keys = ('targets',) if 'targets' in ol else ('paper_eq1', 'fitted')  # a joint policy: no valve model
+        ol_text = ' / '.join('pass' if ol.get(k) else 'fail' for k in keys) if ol else '-'
         lines.append(f'| {r["machine"]} | {r["excitation_s"]:.0f} | ' + ' | '.join(cells) +
                      f' | {r["decision"]} | {ol_text} | {r["steps_s"]["fit"]:.0f} | {sum(r["steps_s"].values()):.0f} |')
     return '\n'.join(lines) + '\n'

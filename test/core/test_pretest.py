@@ -166,3 +166,19 @@ def test_the_campaign_table_pairs_each_prediction_with_the_machine_and_ranks_the
     assert campaign.reused([str(tmp_path / 'a')], 'worn', 60.0, 20) == {}
     with pytest.raises(ValueError, match="skip_rows: \\['fitted'\\] not among"):
         PretestConfig(skip_rows=('fitted',))
+
+
+def test_a_joint_target_policy_gets_one_open_loop_row_without_a_valve_model(setup, tmp_path):
+    """The paper's open-loop protocol follows joint targets as given: no valve model enters, so a joint policy
+    (dig_dump_return) gets one 'targets' row, not two identical ones labelled Eq. 1 and fitted."""
+    torch.manual_seed(1)
+    rng = np.random.default_rng(1)
+    cfg = PolicyConfig(**{**SMALL, 'action_mode': 'joint', 'valve_dead_zone': None})
+    norm = Normalizer.fit([rng.normal(size=(40, 4))], [rng.normal(size=(40, 4))])
+    save_checkpoint(tmp_path / 'run' / 'checkpoint.pt', build_act(cfg), norm, extra={'task': 'dig_dump_return'})
+    cfg_p = PretestConfig(model='linear+dead_zone', episodes=1, max_steps=4, eq1=False, threads=1,
+                          execution='ensemble:m=0.01')
+    r = pretest(tmp_path / 'run', [setup / 'sysid'], tmp_path / 'out', cfg_p, data=['bags/dig_dump_return'])
+    assert list(r['open_loop']) == ['targets'] and r['open_loop']['targets']['valve_model'] is None
+    assert r['config']['execution'] == 'ensemble:m=0.01' and r['closed_loop']['fitted']['episodes'] == 1
+    assert 'joint targets followed as given' in (tmp_path / 'out' / 'report.html').read_text()

@@ -22,7 +22,8 @@ Stages, each timed (``steps_s`` in the result):
    ``exact.policy.decoding``, as ``act_policy -p machine_model:=fitted.yaml`` would run), and with ``truth`` (a
    plant; validation only, a real pretest has no such thing) the machine itself, as it is and adapted.
 5. ``open_loop`` (with ``data``, the policy's demonstration bags): the paper's protocol on the held-out
-   demonstration, joints integrated by the published Eq. 1 and by the fitted model (``exact.policy.eval.protocols``).
+   demonstration, joints integrated by the published Eq. 1 and by the fitted model (``exact.policy.eval.protocols``);
+   a joint-target policy's targets are followed as given (no valve model enters): one row, ``targets``.
 
 Prediction: successes / episodes by the task's criterion with the 95 % Wilson interval; the failure modes of the
 others (``failure_mode``); the decision ``go`` when the interval's lower end is at least ``threshold``, ``no-go``
@@ -338,9 +339,12 @@ def open_loop(policy: Any, data: Sequence[str | Path], fitted: Path, config: Pre
 
     out: dict[str, Any] = {}
     held = load_held_out(data, policy, None, 'paper_linear')
-    for name, model in (('paper_eq1', held.valve_model), ('fitted', load_model(fitted))):
+    models = (('paper_eq1', held.valve_model), ('fitted', load_model(fitted)))
+    if held.action_mode != 'valve':  # joint targets are followed as given: no valve model, one row
+        models = (('targets', None),)
+    for name, model in models:
         held = dataclasses.replace(held, valve_model=model, valve_model_name=str(fitted) if name == 'fitted'
-                                   else held.valve_model_name)
+                                   else held.valve_model_name if model is not None else None)
         runner = Row('act', 'act', policy.checkpoint, row_execution(config), policy.members,
                      {'backend': config.backend, 'threads': config.threads}).runner(config.device)
         a = held.arrays

@@ -68,7 +68,8 @@ def _models_html(r: dict[str, Any]) -> list[str]:
 def _open_loop_html(r: dict[str, Any]) -> list[str]:
     if not r['open_loop']:
         return ['<p>Not run (give the policy\'s demonstration bags with --data).</p>']
-    rows = [[html.escape(name), html.escape(Path(o['valve_model']).name), html.escape(o['episode']),
+    rows = [[html.escape(name), html.escape(Path(o['valve_model']).name if o.get('valve_model') else
+                                            'none: joint targets followed as given'), html.escape(o['episode']),
              _fmt(o['joint_rmse_mean_rad']), _fmt(o['tip_error_mean_m'], 2), _fmt(o['tip_error_final_m'], 2),
              'yes' if o['passes'] else 'no'] for name, o in r['open_loop'].items()]
     return ['<p>The paper\'s protocol: joints integrated from the policy\'s actions by a valve model, images '
