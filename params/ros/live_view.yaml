@@ -23,3 +23,4 @@ live_view:
       - /can_bridge/status
       - /exact/action_chunk
     discovery_period_s: 0.5           # [s] look for publishers of unserved topics
+    resubscribe_s: 5.0                # [s] a subscription silent this long while publishers exist is made again

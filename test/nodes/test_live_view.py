@@ -132,11 +132,14 @@ def test_a_foxglove_client_receives_and_decodes_the_demo_graph(tmp_path: Path):
             assert not graph.dead()
             graph.stop()
         info = client.info
+    except AssertionError as exc:  # with what the live view logged (its subscriptions, resubscriptions)
+        view.terminate()
+        raise AssertionError(f'{exc}\nlive_view output: {view.communicate(timeout=30)[0][-3000:]}') from None
     finally:
         if client is not None:
             client.close()
         view.terminate()
-        out = view.communicate(timeout=30)[0]
+        out = view.communicate(timeout=30)[0] if view.returncode is None or view.stdout.closed is False else ''
     assert view.returncode == 0, out[-2000:]
     assert info['name'] == 'ExACT live view'
     cam = got[schema.CAMERA_FRONT][0]
@@ -234,3 +237,49 @@ def test_a_client_connecting_late_still_gets_the_urdf_and_only_subscribed_topics
         if client is not None:
             client.close()
         view.close()
+
+
+def test_a_subscription_no_later_publisher_can_match_is_made_again():
+    """The QoS is chosen from the publishers seen first. Here a latched (transient-local) publisher comes first and
+    sends nothing; the one that sends comes later and is volatile, which a transient-local subscription cannot
+    match. The live view finds its subscription silent after resubscribe_s and makes it again from the publishers
+    seen then; the client receives the late publisher's messages."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import String
+
+    from rosutil import RosContext
+
+    topic = f'/lv_resub_{free_port()}/chatter'
+    port = free_port()
+    with RosContext() as ros:
+        peer = ros.node('lv_resub_peer')
+        peer.create_publisher(String, topic, QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                                        durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        view = start_node('exact_ros', 'live_view', '-p', f'port:={port}', '-p', 'discovery_period_s:=0.2',
+                          '-p', 'resubscribe_s:=1.0', '-p', f"topics:=['{topic}']")
+        client = None
+        try:
+            client = FoxgloveClient(port, timeout=60)
+            ros.spin_until(lambda: client.poll(0.05) is not None and any(
+                c['topic'] == topic for c in client.channels.values()), 60, 'the latched topic advertised')
+            client.subscribe(next(c for c in client.channels.values() if c['topic'] == topic))
+            late = peer.create_publisher(String, topic, 10)  # volatile: unmatched by the first subscription
+            got = []
+
+            def received() -> bool:
+                late.publish(String(data='late'))
+                event = client.poll(0.05)
+                if event is not None and event[0] == 'data':
+                    got.append(event[1].data)
+                assert view.poll() is None, view.communicate()[0][-2000:]
+                return bool(got)
+
+            ros.spin_until(received, 60, 'the late volatile publisher\'s messages through the live view')
+            assert got[0] == 'late'
+        finally:
+            if client is not None:
+                client.close()
+            view.terminate()
+            out = view.communicate(timeout=30)[0]
+    assert view.returncode == 0, out[-2000:]
+    assert f'{topic}: nothing relayed 1 s after subscribing' in out, out[-2000:]
