@@ -73,6 +73,8 @@ class FoxgloveClient:
         self.channels: dict[int, dict] = {}
         self.subs: dict[int, dict] = {}
         self.info: dict = {}
+        self.status: list[str] = []
+        self.resent = 0
 
     def poll(self, timeout: float = 1.0) -> tuple[str, object, int] | None:
         """One server message: ('json', dict, 0) or ('data', decoded message, sub id); None on timeout."""
@@ -87,6 +89,9 @@ class FoxgloveClient:
             elif msg['op'] == 'advertise':
                 for ch in msg['channels']:
                     self.channels[ch['id']] = ch
+            elif msg['op'] == 'status':
+                self.status.append(msg['message'])
+                self._resend_unknown(msg['message'])
             return 'json', msg, 0
         op, sub_id, log_time = struct.unpack_from('<BIQ', frame)
         assert op == OP_MESSAGE_DATA and log_time > 0
@@ -95,9 +100,25 @@ class FoxgloveClient:
     def subscribe(self, channel: dict) -> int:
         assert channel['encoding'] == 'cdr' and channel['schemaEncoding'] == 'ros2msg'
         sub_id = len(self.subs) + 1
-        self.subs[sub_id] = {'topic': channel['topic'], 'decode': decoder(channel['schemaName'], channel['schema'])}
-        self.ws.send(json.dumps({'op': 'subscribe', 'subscriptions': [{'id': sub_id, 'channelId': channel['id']}]}))
+        self.subs[sub_id] = {'topic': channel['topic'], 'channel': channel['id'],
+                             'decode': decoder(channel['schemaName'], channel['schema'])}
+        self._send_subscribe(sub_id, channel['id'])
         return sub_id
+
+    def _send_subscribe(self, sub_id: int, channel_id: int) -> None:
+        self.ws.send(json.dumps({'op': 'subscribe', 'subscriptions': [{'id': sub_id, 'channelId': channel_id}]}))
+
+    def _resend_unknown(self, text: str) -> None:
+        """foxglove-sdk 0.30 can advertise a channel a moment before it accepts subscriptions to it: a subscribe sent
+        at once is refused ('Unknown channel ID: N'; seen here once in 13 connections made while channels were being
+        added). The channel was advertised, so it is known by now: subscribe again (at most 5 times a channel)."""
+        found = re.search(r'Unknown channel ID: (\d+)', text)
+        if found:
+            for sub_id, sub in self.subs.items():
+                if sub['channel'] == int(found.group(1)) and sub.setdefault('resent', 0) < 5:
+                    sub['resent'] += 1
+                    self.resent += 1
+                    self._send_subscribe(sub_id, sub['channel'])
 
     def close(self) -> None:
         self.ws.__exit__(None, None, None)
@@ -132,6 +153,8 @@ def test_a_foxglove_client_receives_and_decodes_the_demo_graph(tmp_path: Path):
             assert not graph.dead()
             graph.stop()
         info = client.info
+        print(f'live view test: {client.resent} subscriptions sent again after the server refused them '
+              f'{client.status}')  # shown with pytest -s
     except AssertionError as exc:  # with what the live view logged (its subscriptions, resubscriptions)
         view.terminate()
         raise AssertionError(f'{exc}\nlive_view output: {view.communicate(timeout=30)[0][-3000:]}') from None
@@ -167,6 +190,7 @@ def _waiting_for(got: dict, client: FoxgloveClient, graph: Graph) -> str:
             for d in got['/diagnostics'][-6:] for s in d.status}  # e.g. the policy's hold reasons and counters
     logs = {p.name: p.read_text()[-600:] for p in sorted(graph.log_dir.glob('*.log'))} if graph.log_dir else {}
     return (f'no message on {missing}; {moving}/{len(got[schema.VALVE_CMD])} valve commands moving; '
+            f'server status {client.status[-5:]}; '
             f'advertised {advertised}; subscribed {subscribed}; dead nodes {graph.dead()}; '
             f'last diagnostics {last}; node logs {logs}')
 
