@@ -162,7 +162,7 @@ def test_a_foxglove_client_receives_and_decodes_the_demo_graph(tmp_path: Path):
         if client is not None:
             client.close()
         view.terminate()
-        out = view.communicate(timeout=30)[0] if view.returncode is None or view.stdout.closed is False else ''
+        out = '' if view.stdout.closed else view.communicate(timeout=30)[0]  # read already on a failure
     assert view.returncode == 0, out[-2000:]
     assert info['name'] == 'ExACT live view'
     cam = got[schema.CAMERA_FRONT][0]

@@ -216,3 +216,15 @@ def message_class(msgtype: str) -> type:
     except (ImportError, AttributeError) as exc:
         raise ValueError(f'message type {msgtype!r} is not installed: {exc}') from exc
     return cls
+
+
+def serving_qos(infos, depth: int):
+    """A subscription QoS every publisher of ``infos`` (``get_publishers_info_by_topic``) can serve: best effort if
+    any publisher is, transient local only if all are -> (profile, reliable)."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
+    latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
+    qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+    return qos, reliable

@@ -20,10 +20,9 @@ import time
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from exact.io.liveview import DEFAULT_TOPICS, LOOPBACK, LiveView, check_loopback
-from exact_ros.convert import message_class
+from exact_ros.convert import message_class, serving_qos
 from exact_ros.node_main import run_node
 
 #: (name, default, description). All read-only.
@@ -97,11 +96,7 @@ class LiveViewNode(Node):
             self._refused.add(topic)
             self.get_logger().error(f'{topic}: not served: {exc}')
             return
-        reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
-        latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
-        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE if reliable
-                         else ReliabilityPolicy.BEST_EFFORT,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+        qos, _ = serving_qos(infos, 10)
         sub = self.create_subscription(cls, topic, self._relay(topic), qos, raw=True)
         self._subs[topic] = (sub, now, wait)
         self.subscribed[topic] = msgtype

@@ -26,12 +26,11 @@ import rclpy
 import rclpy.logging
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from exact.data import schema
 from exact.data.bagio import BagError
 from exact.io.recording import StreamingBagWriter, parse_topics, unfinished_mcap
-from exact_ros.convert import message_class
+from exact_ros.convert import message_class, serving_qos
 from exact_ros.node_main import run_node
 
 #: (name, default, description with units). All read-only.
@@ -106,17 +105,13 @@ class Recorder(Node):
             infos = [i for i in infos if i.topic_type == msgtype]
             if not infos:
                 continue
-            reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
+            qos, reliable = serving_qos(infos, self._depth)
             current = self.subscriptions_by_topic.get(topic)
             if current is not None:
                 if not current[1] or reliable:
                     continue
                 self.destroy_subscription(current[0])
                 self.get_logger().warning(f'{topic}: a best-effort publisher joined: subscription now best effort')
-            latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
-            qos = QoSProfile(depth=self._depth,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
-                             reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT)
             sub = self.create_subscription(message_class(msgtype), topic, self._writer_of(topic, msgtype), qos,
                                            raw=True)
             self.subscriptions_by_topic[topic] = (sub, reliable)
