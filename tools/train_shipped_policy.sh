@@ -9,12 +9,5 @@
 set -euo pipefail
 out="${1:-runs/ship}"
 python -m exact generate --task reach --out "$out/data" --resolution 96x128 --seed 0 --overwrite
-pids=()
-for i in 0 1 2; do
-  python -m exact train --task reach --data "$out/data" --config params/policy/cpu.yaml --members 1 --seed "$i" \
-    --threads 1 --no-progress --out "$out/policy/member_$i" > "$out/train_member_$i.log" 2>&1 &
-  pids+=($!)
-done
-for p in "${pids[@]}"; do wait "$p"; done
-python -m exact export "$out/policy" -o "$out/export" --data "$out/data"
+"$(dirname "$0")/train_members.sh" reach "$out/data" "$out"
 python -c "from exact.policy.export import write_reference; print(write_reference('$out/export', 'bags/reach'))"
