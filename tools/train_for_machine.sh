@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # A reach policy for one machine, trained on its fitted valve model (issue 13: adapting by training, where
 # decoding for the fitted model is not enough): 8 demonstrations of the scripted operator on the machine's fitted
-# model (`exact pretest` writes OUT/fitted.yaml; seed 1) and, with MIX=home (the default), the shipped policy's 8 on
+# model (`exact pretest` writes OUT/fitted.yaml; seed 1) and, with `home` as the third argument (the default), the shipped policy's 8 on
 # the home plant (seed 0); then the cpu.yaml recipe's 3 members and `exact export` (tools/train_members.sh). Only
 # the fitted model is used, never the machine's own plant file.
 #   tools/run.sh tools/train_for_machine.sh FITTED.yaml [OUT] [home|none]     # default OUT runs/for_machine
