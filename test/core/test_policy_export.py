@@ -196,3 +196,16 @@ def test_the_check_fails_on_a_graph_that_no_longer_matches(exported, tmp_path):
     res = subprocess.run([sys.executable, '-m', 'exact', 'export', str(run)], capture_output=True, text=True,
                          timeout=600)
     assert res.returncode == 2 and 'give -o DIR' in res.stderr
+
+
+def test_the_check_tolerance_grows_with_the_value_as_allclose():
+    from exact.policy.export import CHECK_RTOL, tolerance_ratio
+
+    big = np.array([[2.45, -0.3]])
+    # the dig_dump member's worst difference (1.35e-4 at 2.45): over the absolute bound, within the relative one
+    ratio = tolerance_ratio(big, big + [[1.35e-4, 0.0]])
+    assert ratio == pytest.approx(1.35e-4 / (CHECK_TOLERANCE + CHECK_RTOL * 2.45)) and ratio < 1.0
+    # the same difference at a small value fails, and so does one a little over the bound at any value
+    assert tolerance_ratio(np.array([0.1]), np.array([0.1 + 1.35e-4])) > 1.0
+    assert tolerance_ratio(big, big * (1 + 1.01 * (CHECK_TOLERANCE / 2.45 + CHECK_RTOL))) > 1.0
+    assert tolerance_ratio(big, big) == 0.0

@@ -69,8 +69,9 @@ def run(args: argparse.Namespace) -> int:
         return 1
     print(f"check: torch vs onnxruntime on {result['random_inputs']} random inputs and {result['recorded_steps']} "
           f"recorded steps, {result['members']} member(s): largest difference "
-          f"{result['max_abs_diff_normalised']:.2e} (normalised; tolerance {result['tolerance']:.0e}), "
-          f"{result['max_abs_diff_decoded']:.3g} in data units -> {'OK' if result['ok'] else 'FAILED'}")
+          f"{result['max_abs_diff_normalised']:.2e} (normalised), {result['max_abs_diff_decoded']:.3g} in data units; "
+          f"{result['max_ratio_to_tolerance']:.2f} of the tolerance {result['tolerance']:.0e} + "
+          f"{result['rtol']:.0e} x |value| -> {'OK' if result['ok'] else 'FAILED'}")
     return 0 if result['ok'] else 1
 
 
