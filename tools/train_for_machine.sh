@@ -6,8 +6,8 @@
 # the fitted model is used, never the machine's own plant file.
 #   tools/run.sh tools/train_for_machine.sh FITTED.yaml [OUT] [home|none]     # default OUT runs/for_machine
 # Then pretest it against the same bags: tools/pretest_campaign.py --policy OUT/export --data OUT/data ...
-# Measured (docs/pretest.md, campaign 4): with the home demonstrations, heavy_bucket 39/50, below the shipped
-# policy's 43/50; the pretest predicted the 39/50 exactly, so the policy never needed the machine to be rejected.
+# Measured on heavy_bucket (docs/pretest.md, campaigns 4 and 5; the shipped policy 43/50): `none` 50/50 on the
+# machine, 50/50 predicted; `home` 39/50, predicted exactly, so it was rejected without the machine.
 set -euo pipefail
 fitted="${1:?usage: train_for_machine.sh FITTED.yaml [OUT] [home|none]}"
 out="${2:-runs/for_machine}"
