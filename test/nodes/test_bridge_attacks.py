@@ -192,7 +192,7 @@ def test_a_flooded_bus_does_not_delay_the_watchdog(make_rig):
     flood.start()
     t0 = time.monotonic()
     try:
-        delays = []
+        delays, from_receipt = [], []
         for _ in range(trials):
             r.drive_to((NEUTRAL + 400,) * 4)
             r.target = None
@@ -200,15 +200,22 @@ def test_a_flooded_bus_does_not_delay_the_watchdog(make_rig):
             r.spin_until(lambda: r.last() == N4, 'neutral')
             first = next(f for f in r.frames if f.timestamp > t_last and f.values == N4)
             delays.append(first.timestamp - t_last)
+            # the bridge's receipt of the last accepted command, on the wall clock of the frame stamps: the
+            # watchdog's own reference (publish -> receipt is DDS, which a starved process delays with or
+            # without the flood: 301 ms from the publish once on a loaded CI clone, the watchdog firing at 210 ms)
+            received = time.time() - r.node.bridge.safety.last_command_age(time.monotonic())
+            from_receipt.append(first.timestamp - received)
     finally:
         flood.stop.set()
         flood.join()
     rate = flood.sent / (time.monotonic() - t0)
-    print(f'flood {rate:.0f} frames/s: time to neutral max {1e3 * max(delays):.0f} ms, median '
-          f'{1e3 * np.median(delays):.0f} ms over {trials} trials; '
+    print(f'flood {rate:.0f} frames/s: time to neutral after the bridge received the last command max '
+          f'{1e3 * max(from_receipt):.0f} ms, median {1e3 * np.median(from_receipt):.0f} ms; after its publish max '
+          f'{1e3 * max(delays):.0f} ms, median {1e3 * np.median(delays):.0f} ms over {trials} trials; '
           f'{r.node.rx_counts["other_id"]} foreign frames dropped')
     assert rate > 5000 and r.node.rx_counts['other_id'] > 0.9 * flood.sent
-    assert max(delays) <= 0.2 + 0.01 + 0.03
+    assert max(from_receipt) <= 0.2 + 0.01 + 0.03  # watchdog + one tick + executor latency on a busy machine
+    assert min(from_receipt) >= 0.2 - 0.005  # never before the watchdog's time: the flood fakes no timeout
 
 
 class FailingBus:
