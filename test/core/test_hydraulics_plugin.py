@@ -84,3 +84,27 @@ def test_plugin_by_file_path(tmp_path):
     save_model(model, tmp_path / 'sub' / 'm.yaml')  # the plugin path is rewritten relative to the new file
     assert 'plugin: ../my_effects.py:Stiction' in (tmp_path / 'sub' / 'm.yaml').read_text()
     assert load_model(tmp_path / 'sub' / 'm.yaml').get_params('stiction.boom.breakaway')[0] == 0.2
+
+
+def test_builtin_leak_moves_the_joint_at_neutral_and_round_trips(tmp_path):
+    """The library's ``leak`` (the cylinder drift leaky_boom.py's plugin models): a joint moves at its drift at
+    neutral and on top of any command; a YAML with it loads back equal."""
+    from exact.hydraulics import load_model, save_model
+
+    path = tmp_path / 'leak.yaml'
+    path.write_text(YAML.replace('  - plugin: PLUGIN\n    joints: {boom: {breakaway: 0.05}}\n',
+                                 '  - type: leak\n    joints: {boom: {drift: -0.004}, stick: {drift: 0.003}}\n'))
+    model = load_model(path)
+    neutral = np.full((30, 4), 8190.0)
+    v = model.predict_velocity(neutral)
+    np.testing.assert_allclose(v[:, 1], -0.004)  # rad/s, whatever the base line's unit
+    np.testing.assert_allclose(v[:, 2], 0.003)
+    assert np.all(v[:, [0, 3]] == 0.0)
+    moving = neutral.copy()
+    moving[:, 1] = 8190 + 4000
+    no_leak = load_model(path)
+    no_leak.set_params({'leak.boom.drift': 0.0, 'leak.stick.drift': 0.0})
+    np.testing.assert_allclose(model.predict_velocity(moving)[5:, 1] - no_leak.predict_velocity(moving)[5:, 1],
+                               -0.004)
+    save_model(model, tmp_path / 'again.yaml')
+    assert load_model(tmp_path / 'again.yaml') == model

@@ -1,5 +1,5 @@
 """Must-show on data with a hidden effect: delay, dead zone, saturation, asymmetry, flow sharing, joint-angle
-geometry, a fractional (sub-step) delay and oil-temperature dependence (issue 14); 3 random draws each.
+geometry, a fractional (sub-step) delay, oil-temperature dependence (issue 14) and a cylinder leak; 3 random draws each.
 
 Each draw hides the effect with random parameters in the paper's linear plant, records a random identification
 session on the virtual excavator and diagnoses the linear model fitted to it (the workbench is not told).
@@ -14,7 +14,7 @@ from exact.workbench.scenarios import run_draw
 
 
 @pytest.mark.parametrize('effect', ['delay', 'dead_zone', 'saturation', 'asymmetry', 'flow_sharing', 'geometry',
-                                    'fractional_delay', 'oil_temperature'])
+                                    'fractional_delay', 'oil_temperature', 'leak'])
 def test_hidden_effect_is_found_first_cuts_the_error_and_is_fitted(effect, tmp_path):
     results = [run_draw(effect, seed, workdir=tmp_path) for seed in (1000, 1001, 1002)]
     report = '\n'.join(r.line() for r in results)

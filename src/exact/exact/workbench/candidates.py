@@ -26,6 +26,9 @@ Identifiability rules of the built-ins (why some parameters are held fixed):
   identifiable from speeds, and those are what is reported.
 - geometry: ``c2``, ``s2`` = 0; the first-order terms already describe a lever arm over a joint's range and
   the second order is nearly collinear with them there.
+- leak: tried on boom, stick and bucket only (the swing is held by its parking brake at neutral). Its drift
+  and an offset of the base line differ only where the valve is at neutral, so it is found from the holds at
+  neutral in the data (``exact model excite`` has them) and from the free-run error, which integrates it.
 - noise: a measurement effect: not a candidate (it does not change the motion); ``fit`` estimates its std
   from the residual (see ``exact.workbench.fitting``).
 """
@@ -180,6 +183,7 @@ BUILTIN: dict[str, dict[str, Any]] = {
     'geometry': {'starts': lambda ctx: [{'c1': np.zeros(4), 's1': np.zeros(4)}], 'fixed': ('c2', 's2'),
                  'joints': ('boom', 'stick', 'bucket')},
     'flow_sharing': {'starts': _flow, 'fixed': ('pump_lpm',), 'coupled': True},
+    'leak': {'starts': _const('drift', (0.0,)), 'joints': ('boom', 'stick', 'bucket')},
 }
 #: Registered effect types that are not candidates, with the reason.
 NOT_CANDIDATES: dict[str, str] = {'noise': 'measurement effect: changes the measured positions, not the motion'}

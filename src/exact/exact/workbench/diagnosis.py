@@ -323,6 +323,8 @@ def summarise(name: str, params: dict[str, float], model: ValveModel, joint: str
         share = p['lpm_per_rad_s'] / p['pump_lpm']
         extra['share'] = float(share)
         return f'needs {share:.3g} pump capacities per rad/s', extra
+    if name == 'leak':
+        return f'drift = {p["drift"]:+.3g} rad/s at any command, neutral included', extra
     if name == 'payload':
         return f'k_pos = {p["k_pos"]:.3g}, k_neg = {p["k_neg"]:.3g} per payload unit', extra
     if name == 'oil_temperature':
@@ -390,6 +392,12 @@ def evidence(cand: Candidate, res: CandidateResult, jr: JointResidual, model: Va
             parts.append(f'{joint}: the measured/model speed ratio falls from {t.values[0]:.2f} with the other levers '
                          f'near neutral to {t.values[-1]:.2f} with {t.centers[-1]:.1f} full deflections on them '
                          f'({100 * t.r2:.0f}% of the residual power): flow sharing')
+    elif name == 'leak':
+        still = (jr.model_velocity == 0.0) & np.isfinite(jr.residual)
+        if still.sum() >= 10:
+            parts.append(f'{joint}: where the model stands still ({int(still.sum())} samples, valve within its dead '
+                         f'zone) the joint moves at {float(np.mean(jr.residual[still])):+.3g} rad/s on average: '
+                         f'a leak')
     elif name == 'payload':
         t = jr.test('payload')
         if t is not None and len(t.values):

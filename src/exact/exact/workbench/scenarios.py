@@ -28,6 +28,7 @@ Hidden parameters and what "the fitted parameter" is (the identifiable quantity,
 | flow_sharing | 2 or 3 joints | each needs 0.5..0.9 of the pump at full speed | lpm_per_rad_s / pump_lpm |
 | geometry | boom, stick or bucket | 1 + c1 cos q + s1 sin q varying by 0.3..0.6 over the | the gain's shape |
 |  |  | operating range, random phase | (``geometry_error``) |
+| leak | boom, stick or bucket | drift 0.003..0.008 rad/s either way, at any command (worn seals) | drift |
 """
 
 from __future__ import annotations
@@ -50,7 +51,7 @@ from exact.workbench.fitting import fit_model
 from exact.workbench.metrics import evaluate
 
 EFFECTS = ('delay', 'dead_zone', 'saturation', 'asymmetry', 'flow_sharing', 'geometry', 'fractional_delay',
-           'oil_temperature')
+           'oil_temperature', 'leak')
 #: Oil temperatures the episodes of an oil-temperature scenario start at [degC] (first, last)
 OIL_START = (15.0, 70.0)
 #: Sensor noise of the scenarios [rad] (as the realistic plant: encoder on the swing, inclinometers elsewhere)
@@ -109,6 +110,10 @@ def draw(effect: str, rng: np.random.Generator) -> Hidden:
                 break
         c1, s1 = round(amp * math.cos(phase), 4), round(amp * math.sin(phase), 4)
         return Hidden(effect, f'geometry@{j}(c1={c1},s1={s1})', (j,), {j: (c1, s1)})
+    if effect == 'leak':
+        j = ('boom', 'stick', 'bucket')[int(rng.integers(3))]
+        d = round(float(rng.uniform(0.003, 0.008)) * (1 if rng.random() < 0.5 else -1), 5)
+        return Hidden(effect, f'leak@{j}(drift={d})', (j,), {j: d})
     if effect == 'flow_sharing':
         k = int(rng.integers(2, 4))
         joints = tuple(JOINT_NAMES[i] for i in sorted(rng.choice(4, size=k, replace=False)))
@@ -135,6 +140,8 @@ def fitted_value(effect: str, params: dict[str, float]) -> float | tuple[float, 
         return params['c1'], params['s1']
     if effect == 'oil_temperature':
         return params['n']
+    if effect == 'leak':
+        return params['drift']
     raise ValueError(effect)
 
 

@@ -7,7 +7,7 @@ Grammar (terms joined by ``+``)::
             | PLANT | FILE.yaml               a shipped plant ('paper_linear', 'realistic') or a model YAML
     TERM   := EFFECT ['@' JOINTS] ['(' SETTINGS ')']
     EFFECT := a registered type (delay, lag, slew, dead_zone, saturation, asymmetry, payload, oil_temperature,
-              geometry, flow_sharing, noise, or a user effect registered with @register_effect)
+              geometry, flow_sharing, leak, noise, or a user effect registered with @register_effect)
             | ['plugin:'] module:Class | ['plugin:'] path/file.py:Class     a user effect by import path
     JOINTS := joint[,joint...] | all          default: all joints (flow_sharing: all joints)
     SETTINGS := key=value[,key=value...]      start values: 'width=0.1' (every listed joint),
@@ -38,7 +38,7 @@ _TERM = re.compile(r'^(?P<name>[^@()]+?)\s*(?:@\s*(?P<joints>[A-Za-z_,\s]+?))?\s
 _STAGE_ORDER = {'command': 0, 'velocity': 1, 'measurement': 2}
 #: Physical order of the built-in effects inside their stage (hydraulics/effects/builtin.py); user effects last.
 CHAIN_ORDER = ('delay', 'lag', 'slew', 'dead_zone', 'saturation', 'asymmetry', 'payload', 'oil_temperature',
-               'geometry', 'flow_sharing', 'noise')
+               'geometry', 'flow_sharing', 'leak', 'noise')
 
 
 @dataclass

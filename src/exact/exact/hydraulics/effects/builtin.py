@@ -15,6 +15,7 @@ Velocity stage (x = joint velocity [rad/s] after the Eq. 1 line), in the usual o
 - ``oil_temperature``: gain follows the oil viscosity (signal ``oil_temperature`` [degC]).
 - ``geometry``: gain as a Fourier series of the joint's own angle.
 - ``flow_sharing``: joints on one pump are scaled down together when their total flow demand exceeds it.
+- ``leak``: a constant drift of the joint, at any command and at neutral too (worn piston seals).
 
 Measurement stage (x = joint position [rad]):
 
@@ -396,6 +397,28 @@ class FlowSharing(Effect):
     def apply(self, x: np.ndarray, q: np.ndarray, s: Signals) -> np.ndarray:
         pump = self.p.pump_lpm
         return x * (pump / np.maximum(self.demand(x)[..., None], pump))  # exactly 1 at or under capacity
+
+
+@register_effect
+class Leak(Effect):
+    """Cylinder drift: the joint moves at a constant ``drift`` [rad/s] whatever the valve does, neutral included.
+
+    Oil passes a worn piston seal (or a leaking holding valve) from the side the arm's weight loads, so the
+    boom sinks and the stick drifts out; a closed-centre valve blocks its lines at neutral but not the leak.
+    It is what a cylinder drift test measures (levers at neutral, arm raised, position over minutes). Added
+    after the pump (leakage is not pump flow) and after the saturation (the valve's limit does not clip it).
+    The swing is held by its parking brake at neutral, so the workbench tries it on boom, stick and bucket.
+    """
+
+    type_name: ClassVar[str] = 'leak'
+    stage: ClassVar[str] = 'velocity'
+    uses_position: ClassVar[bool] = False
+    params: ClassVar[tuple[Param, ...]] = (
+        Param('drift', 0.0, -0.1, 0.1, unit='rad/s', doc='constant joint speed of the leak (sign: the way it moves)'),
+    )
+
+    def apply(self, x: np.ndarray, q: np.ndarray, s: Signals) -> np.ndarray:
+        return x + self.p.drift
 
 
 # ============================================================================ measurement stage
