@@ -2,8 +2,10 @@
 
 Oil passes the worn piston seal from the loaded side under the weight of the arm, so the joint drifts at a
 constant speed whatever the valve does, neutral included (a closed-centre valve blocks the lines, not the
-leak). No built-in effect of ``exact.hydraulics`` moves a joint at neutral: this is the example of a machine
-beyond the library (a plugin, named in the YAML as ``plugin: leaky_boom.py:LeakyCylinder``).
+leak). When this stand-in was written no built-in effect of ``exact.hydraulics`` moved a joint at neutral: it
+was the example of a machine beyond the library (a plugin, named in the YAML as ``plugin:
+leaky_boom.py:LeakyCylinder``), and the workbench's diagnose left its boom "not explained". The library has the
+same constant drift now as the built-in ``leak``; the plant keeps the plugin (the example of a plugin machine).
 """
 
 from __future__ import annotations

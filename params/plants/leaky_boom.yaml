@@ -1,9 +1,11 @@
 # Stand-in machine (issue 13) beyond the library's effects: the realistic machine with worn piston seals in the
 # boom and stick cylinders. Oil leaks past the pistons under the arm's weight, so the boom sinks (0.004 rad/s,
 # ~2.5 cm/s at the bucket at 7 m) and the stick drifts out (0.003 rad/s) whatever the valve does, also at
-# neutral. No built-in effect moves a joint at neutral; the drift is the plugin effect LeakyCylinder in
-# leaky_boom.py next to this file. Both drifts stay below the 0.005 rad/s the closed loop counts as standing
-# still. Everything else as realistic.yaml. No demonstration was recorded on it.
+# neutral. The drift is the plugin effect LeakyCylinder in leaky_boom.py next to this file: when this machine was
+# made no built-in effect moved a joint at neutral (the workbench's diagnose left it "not explained"); the library
+# has one now, `leak` (the same constant drift), and the pretest's auto fit finds it here. Both drifts stay below
+# the 0.005 rad/s the closed loop counts as standing still. Everything else as realistic.yaml. No demonstration was
+# recorded on it.
 name: leaky_boom
 description: Stand-in machine with leaking boom and stick cylinders (worn piston seals), the arm sinks under its
   own weight, also at neutral (a plugin effect, leaky_boom.py).
