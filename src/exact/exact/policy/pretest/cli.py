@@ -28,6 +28,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('-o', '--out', metavar='DIR', default='pretest', help='output directory (default: pretest)')
     parser.add_argument('--model', default='auto', help="valve-model spec fitted to the bags, a model YAML, or "
                         "'auto' (default): Eq. 1, then the workbench's diagnose suggestions round by round")
+    parser.add_argument('--candidate', action='append', default=[], metavar='EFFECT', help='a user effect the '
+                        "auto rounds' diagnosis tries too, e.g. my_effects.py:Stiction (repeatable; as exact model "
+                        'diagnose --candidate)')
     parser.add_argument('--rounds', type=int, default=6, help='most diagnose rounds with --model auto (default 6)')
     parser.add_argument('--episodes', type=int, default=20, help='closed-loop start states per row (default 20)')
     parser.add_argument('--seed-base', type=int, default=1_000_000, help='episode i starts from seed SEED_BASE + i '
@@ -77,7 +80,8 @@ def run(args: argparse.Namespace) -> int:
                                eq1=not args.no_eq1, truth=args.truth, signals=tuple(args.signal),
                                holdout=args.holdout, max_steps=args.max_steps, still_s=args.still_s,
                                render_resolution=args.render_resolution, backend=args.backend,
-                               threads=args.threads, device=args.device, execution=args.execution)
+                               threads=args.threads, device=args.device, execution=args.execution,
+                               candidates=tuple(args.candidate))
         result = pretest(args.policy, args.bags, args.out, config, data=args.data, task=args.task,
                          progress=not args.no_progress)
     except (BagError, CheckpointError, ConfigError, FileNotFoundError, ValueError) as exc:

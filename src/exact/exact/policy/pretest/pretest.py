@@ -109,6 +109,8 @@ class PretestConfig:
         execution: How the policy's chunks are executed in every row (``exact.policy.execution`` spec, as
             ``act_policy -p execution:=SPEC``, e.g. 'ensemble:m=0.01' of the dig tasks' recipe); None: the
             checkpoint's own.
+        candidates: Extra effects the ``AUTO`` rounds' diagnosis tries besides the library's (spec terms of user
+            effects, 'my_effects.py:Stiction', as ``exact model diagnose --candidate``).
     """
 
     model: str = AUTO
@@ -131,10 +133,18 @@ class PretestConfig:
     device: str = 'cpu'
     skip_rows: tuple[str, ...] = ()
     execution: str | None = None
+    candidates: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.execution is not None:
             parse_execution(self.execution)  # ValueError naming the spec
+        if self.candidates:
+            from exact.workbench.spec import parse_term
+
+            for term in self.candidates:
+                parse_term(term, 'candidate')  # ConfigError naming the term (a file that is not there, say)
+            if self.model != AUTO:
+                raise ValueError(f'candidates: only the {AUTO!r} model rounds diagnose, got model {self.model!r}')
         bad = sorted(set(self.skip_rows) - set(SKIPPABLE))
         if bad:
             raise ValueError(f'skip_rows: {bad} not among the rows that can be skipped {list(SKIPPABLE)}')
@@ -194,9 +204,11 @@ def heldout_rmse(model: Any, ds: Any) -> list[float]:
     return [float(v) for v in evaluate(model, ds.view('heldout')).free_run.rmse]
 
 
-def fit_machine(ds: Any, spec: str, rounds: int, out: Path, progress: bool = False) -> tuple[Path, list[dict]]:
+def fit_machine(ds: Any, spec: str, rounds: int, out: Path, progress: bool = False,
+                candidates: Sequence[str] = ()) -> tuple[Path, list[dict]]:
     """Fit the machine's model (module docstring, stage 3) -> (``out/fitted.yaml``, the rounds: spec, held-out
-    free-run RMSE per joint, seconds, the diagnosis' suggestion)."""
+    free-run RMSE per joint, seconds, the diagnosis' suggestion); ``candidates``: user effects the rounds'
+    diagnosis tries too."""
     from exact.workbench import diagnose, fit_model
 
     history: list[dict] = []
@@ -220,7 +232,7 @@ def fit_machine(ds: Any, spec: str, rounds: int, out: Path, progress: bool = Fal
               dynamic_ncols=True) as bar:
         for r in range(1, rounds + 1):
             start = time.perf_counter()
-            suggestion = diagnose(ds, str(path)).suggestion()
+            suggestion = diagnose(ds, str(path), candidates).suggestion()
             history[-1]['diagnose_s'] = time.perf_counter() - start
             history[-1]['suggestion'] = suggestion
             bar.update(1)
@@ -381,7 +393,7 @@ def pretest(policy_source: str | Path | Sequence[str | Path], bags: Sequence[str
     with timings('load_bags'):
         ds = load_measurements(bags, config.signals, config.holdout)
     with timings('fit'):
-        fitted, history = fit_machine(ds, config.model, config.rounds, out, progress)
+        fitted, history = fit_machine(ds, config.model, config.rounds, out, progress, config.candidates)
     eq1 = None
     if config.eq1:
         with timings('fit_eq1'):
@@ -443,7 +455,8 @@ def _assemble(policy: Any, bags: Sequence[str | Path], ds: Any, fitted: Path, eq
     return {
         'format': FORMAT, 'task': policy.task, 'policy': str(policy.source), 'checkpoints': policy.paths,
         'bags': [str(b) for b in bags], 'measurements': summary, 'excitation_s': excitation_seconds(summary),
-        'model_spec': config.model, 'fitted_model': str(fitted), 'eq1_model': str(eq1) if eq1 else None,
+        'model_spec': config.model, 'candidates': list(config.candidates), 'fitted_model': str(fitted),
+        'eq1_model': str(eq1) if eq1 else None,
         'fit_rounds': history, 'heldout_free_run_rmse_rad': models,
         'config': {k: (list(v) if isinstance(v, tuple) else v) for k, v in config.__dict__.items()},
         'render_resolution': list(resolution), 'verdict': verdict, 'closed_loop': closed, 'open_loop': offline,
