@@ -107,19 +107,16 @@ def test_report_is_self_contained_and_renders_in_a_headless_browser(reach, tmp_p
 
 def test_the_pretest_fit_takes_a_user_effect_as_candidate(reach, tmp_path):
     """``exact pretest --candidate``: the auto rounds' diagnosis tries a user effect too and the fitted machine
-    model keeps it; without it the rounds cannot explain the boom; a term that names no file is refused."""
+    model keeps it (without it the boom stays not explained: the test above); a term that names no file is
+    refused."""
     from exact.config import ConfigError
     from exact.policy.pretest.pretest import AUTO, PretestConfig, fit_machine
 
     ds, plugin = reach
     term = f'{plugin}:StickReach'
-    for name in ('with', 'without'):
-        (tmp_path / name).mkdir()
-    path, history = fit_machine(ds, AUTO, 1, tmp_path / 'with', candidates=(term,))
+    path, history = fit_machine(ds, AUTO, 1, tmp_path, candidates=(term,))
     assert 'StickReach' in path.read_text() and 'type: leak' not in path.read_text()
-    assert any(term in (h.get('suggestion') or '') for h in history), history
-    path, history = fit_machine(ds, AUTO, 1, tmp_path / 'without')
-    assert 'StickReach' not in path.read_text()
+    assert history[0]['suggestion'] == f'{tmp_path / "round0.yaml"}+{term}@boom' and history[1]['kept'], history
     with pytest.raises(ConfigError, match='nowhere.py'):
         PretestConfig(candidates=('nowhere.py:Stiction',))
     with pytest.raises(ValueError, match='only the'):

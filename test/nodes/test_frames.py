@@ -3,6 +3,7 @@ TF, camera_preprocessor, and a recorded bag whose LiDAR cloud resolves to base_l
 
 from __future__ import annotations
 
+import re
 import uuid
 
 import numpy as np
@@ -111,8 +112,8 @@ def test_sim_excavator_publishes_tf_of_its_joint_states_camera_info_and_diagnost
         pub = test.create_publisher(ValveCommand, f'{ns}{schema.VALVE_CMD}', RELIABLE)
         ros.spin_until(lambda: pub.get_subscription_count(), TIMEOUT, 'the valve subscription')
         pub.publish(valve_msg([NEUTRAL, NEUTRAL, NEUTRAL, 99999 % 65536], 1.0))  # 34463 > 16380: refused
-        ros.spin_until(lambda: any(d.status[0].level == DiagnosticStatus.WARN for d in diags), TIMEOUT,
-                       'a WARN report after the refused command')
+        ros.spin_until(lambda: any(d.status[0].level == DiagnosticStatus.WARN and 'rejected' in d.status[0].message
+                                   for d in diags), TIMEOUT, 'a WARN report naming the refused command')
     by_stamp = {(m.transforms[0].header.stamp.sec, m.transforms[0].header.stamp.nanosec): m for m in tf}
     tree = frame_tree(P)
     for js in joints[:3]:
@@ -125,8 +126,13 @@ def test_sim_excavator_publishes_tf_of_its_joint_states_camera_info_and_diagnost
     np.testing.assert_allclose(np.reshape(ci.k, (3, 3)), camera_intrinsics(48, 64))
     assert any(ci.header.stamp == c.header.stamp for c in cams)  # beside its image
     first = diags[0].status[0]
-    assert first.name.endswith('sim_excavator: simulated machine') and first.level == DiagnosticStatus.OK
-    warn = next(d.status[0] for d in diags if d.status[0].level == DiagnosticStatus.WARN)
+    assert first.name.endswith('sim_excavator: simulated machine')
+    # healthy: OK; on a loaded host a step may also overrun its 0.1 s period, and that is reported (WARN) too
+    assert first.level == DiagnosticStatus.OK or (
+        first.level == DiagnosticStatus.WARN and re.fullmatch(r'in the last period: \d+ overruns', first.message)), \
+        first.message
+    warn = next(d.status[0] for d in diags if d.status[0].level == DiagnosticStatus.WARN
+                and 'rejected' in d.status[0].message)
     values = {kv.key: kv.value for kv in warn.values}
     assert 'rejected' in warn.message and values['refused_commands'] == '1' and int(values['steps']) >= 1
 
