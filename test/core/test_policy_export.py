@@ -14,7 +14,7 @@ import pytest
 import torch
 
 from exact.constants import NEUTRAL
-from exact.policy.checkpoint import CheckpointError, run_checkpoints, save_checkpoint
+from exact.policy.checkpoint import CheckpointError, load_checkpoint, run_checkpoints, save_checkpoint
 from exact.policy.config import PolicyConfig
 from exact.policy.export import CHECK_TOLERANCE, check_export, load_policy, read_manifest
 from exact.policy.inference import PolicyAverage, PolicyRunner
@@ -109,6 +109,35 @@ def test_a_checkpoint_runs_on_onnxruntime_exported_in_memory(exported):
     np.testing.assert_allclose(ort.predict_chunk(joints, img, decode=False), ref.predict_chunk(joints, img,
                                                                                                decode=False),
                                atol=1e-4)
+
+
+def test_in_memory_exports_are_reused_only_for_the_same_weights(exported, monkeypatch):
+    """An evaluation builds every member's engine twice (offline, closed loop); the second is the first export's
+    bytes, while a graph whose weights differ in one parameter is exported anew."""
+    from exact.policy import runtime
+
+    run, _, _ = exported
+    calls = []
+    real = runtime._export
+    monkeypatch.setattr(runtime, '_export', lambda graph, optimize: calls.append(optimize) or real(graph, optimize))
+    monkeypatch.setattr(runtime, '_EXPORTS', type(runtime._EXPORTS)())
+    path = run / 'member_0' / 'checkpoint.pt'
+    first = PolicyRunner.from_checkpoint(path, backend='onnxruntime', threads=1)
+    second = PolicyRunner.from_checkpoint(path, backend='onnxruntime', threads=1)  # loaded anew: other objects
+    assert len(calls) == 1
+    joints, img = np.array([0.0, 0.5, 1.0, 0.5]), frames(5, (32, 48))
+    np.testing.assert_array_equal(first.predict_chunk(joints, img, decode=False),
+                                  second.predict_chunk(joints, img, decode=False))
+    changed = load_checkpoint(path)
+    with torch.no_grad():
+        next(changed.model.parameters()).view(-1)[0] += 1e-3
+    third = PolicyRunner(changed.model, changed.normalizer, backend='onnxruntime', threads=1)
+    assert len(calls) == 2
+    assert not np.array_equal(third.predict_chunk(joints, img, decode=False),
+                              first.predict_chunk(joints, img, decode=False))
+    # another input size is another graph; the cache stays bounded
+    PolicyRunner(changed.model, changed.normalizer, backend='onnxruntime', threads=1, input_size=(64, 96))
+    assert len(calls) == 3 and len(runtime._EXPORTS) == 3 <= runtime.EXPORT_CACHE_SIZE
 
 
 def test_the_in_graph_resize_is_area_interpolation(exported):

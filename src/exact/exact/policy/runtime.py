@@ -18,7 +18,9 @@ faster; fp32 everywhere else. On a CPU without those units bf16 runs emulated, s
 
 from __future__ import annotations
 
+import collections
 import contextlib
+import hashlib
 import io
 import logging
 import time
@@ -177,13 +179,47 @@ class TorchEngine:
         return out[0].to('cpu', torch.float64).numpy()
 
 
-def onnx_bytes(graph: PolicyGraph, optimize: bool = True) -> bytes:
+#: In-process exports by :func:`graph_digest`, newest last (an evaluation builds the same members' engines for
+#: its offline and closed-loop stages, a pretest for every row: each export costs ~10 s of a core)
+_EXPORTS: collections.OrderedDict[str, bytes] = collections.OrderedDict()
+#: Most exports kept (a few MB each)
+EXPORT_CACHE_SIZE = 8
+
+
+def graph_digest(graph: PolicyGraph, optimize: bool) -> str:
+    """SHA-256 of what an export depends on: the model's class and configuration, the input size, the export
+    options and every parameter and buffer, byte for byte."""
+    h = hashlib.sha256(repr((type(graph.model).__qualname__, graph.model.config, graph.input_hw, optimize,
+                             OPSET, torch.__version__)).encode())
+    for name, tensor in graph.state_dict().items():
+        t = tensor.detach().to('cpu').contiguous()
+        h.update(f'{name}:{t.dtype}:{tuple(t.shape)}'.encode())
+        h.update(t.reshape(-1).view(torch.uint8).numpy().tobytes())
+    return h.hexdigest()
+
+
+def onnx_bytes(graph: PolicyGraph, optimize: bool = True, cache: bool = True) -> bytes:
     """The graph as an ONNX model (opset :data:`OPSET`, batch 1, inputs 'state' and 'images', output 'actions').
 
     ``optimize``: torch.onnx's graph optimisation (constant folding: a ~25 % smaller file; the export takes ~4x
     longer, ~25 s for cpu.yaml on 2 cores). onnxruntime optimises the graph again when it loads it, so in-memory
-    exports skip it.
+    exports skip it. ``cache``: reuse this process's export of an identical graph (:func:`graph_digest`; the
+    weights are compared byte for byte, so a changed model is exported anew).
     """
+    key = graph_digest(graph, optimize) if cache else None
+    if key is not None and key in _EXPORTS:
+        _EXPORTS.move_to_end(key)
+        return _EXPORTS[key]
+    data = _export(graph, optimize)
+    if key is not None:
+        _EXPORTS[key] = data
+        while len(_EXPORTS) > EXPORT_CACHE_SIZE:
+            _EXPORTS.popitem(last=False)
+    return data
+
+
+def _export(graph: PolicyGraph, optimize: bool) -> bytes:
+    """torch.onnx's export of ``graph`` (:func:`onnx_bytes`)."""
     graph = graph.to('cpu').eval()
     graph.model.set_channels_last(False)
     with warnings_quiet():
