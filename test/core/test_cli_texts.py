@@ -41,3 +41,43 @@ def test_generate_json_records_bags_relative_to_itself(tmp_path):
         meta = json.loads((ROOT / 'bags' / f'{name}.generate.json').read_text())
         for e in meta['episodes']:
             assert (ROOT / 'bags' / e['bag']).is_dir(), e['bag']
+
+
+_BLAS_THREADS = '''
+import ctypes, glob, os, sys
+from exact import cli
+if sys.argv[1] == 'main':
+    cli.main(['eval', '--checkpoint', 'missing.pt', '--data', 'missing', '--threads', '1'])  # fails: no file
+import numpy
+libs = glob.glob(os.path.join(os.path.dirname(numpy.__file__) + '.libs', 'libscipy_openblas64*'))
+if not libs:
+    print('no-openblas')
+    raise SystemExit
+print(os.environ.get('OPENBLAS_NUM_THREADS'), ctypes.CDLL(libs[0]).scipy_openblas_get_num_threads64_())
+'''
+
+
+def _blas_threads(mode: str, **env: str) -> str:
+    import os
+    import subprocess
+    import sys
+
+    clean = {k: v for k, v in os.environ.items() if k not in cli.BLAS_THREAD_VARIABLES}
+    res = subprocess.run([sys.executable, '-c', _BLAS_THREADS, mode], capture_output=True, text=True,
+                         env={**clean, **env}, timeout=300)
+    assert res.returncode == 0, res.stderr
+    out = res.stdout.strip().splitlines()[-1]
+    if out == 'no-openblas':
+        pytest.skip("this numpy's wheel does not bundle scipy-openblas")
+    return out
+
+
+def test_threads_option_holds_for_numpys_blas_pool_too():
+    """--threads 1 (campaign processes on shared cores) keeps OpenBLAS from spinning one thread per core; a variable
+    the user set wins; without the option numpy keeps its default pool."""
+    import os
+
+    assert _blas_threads('main') == '1 1'
+    assert _blas_threads('main', OPENBLAS_NUM_THREADS='2') == '2 2'
+    if (os.cpu_count() or 1) >= 2:
+        assert _blas_threads('none').split()[0] == 'None' and int(_blas_threads('none').split()[1]) >= 2

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 #: subcommand -> (module, one-line help)
@@ -50,10 +51,26 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     return parser
 
 
+#: Environment variables of the BLAS / OpenMP pools numpy and scipy load (read once, when numpy is imported)
+BLAS_THREAD_VARIABLES: tuple[str, ...] = ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS')
+
+
+def limit_blas_threads(threads: int | None) -> None:
+    """``--threads N`` holds for numpy's BLAS too (unless its variables are set): on shared cores its default pool
+    of one thread per core spins between calls and starves the other processes (a LiDAR scan's small matrix
+    products took 3x longer beside two campaign processes; the results are the same to the bit). Must run before
+    numpy is imported (the subcommands import it only when they run)."""
+    if not threads or 'numpy' in sys.modules:
+        return
+    for name in BLAS_THREAD_VARIABLES:
+        os.environ.setdefault(name, str(int(threads)))
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     command = next((a for a in argv if not a.startswith('-')), None)
     args = build_parser(command if command in COMMANDS else None).parse_args(argv)
+    limit_blas_threads(getattr(args, 'threads', None))
     try:
         return int(args._module.run(args) or 0)
     except KeyboardInterrupt:
