@@ -78,6 +78,10 @@ def test_pretest_fits_the_machine_runs_every_row_and_reports(setup):
     assert r['verdict']['decision'].upper() in page
     text = format_result(r)
     assert 'DECISION' in text and 'fitted_adapted' in text
+    near = r['verdict']['near_tolerance']
+    assert near == {**r['closed_loop']['fitted']['near_tolerance'], 'decisions': near['decisions']}
+    assert r['verdict']['fragile'] == (len(near['decisions']) > 1)
+    assert ('NEAR THE TOLERANCE' in text) == (near['episodes'] > 0) == ('Near the tolerance' in page)
 
 
 def test_skipped_rows_are_not_run(setup):
@@ -131,6 +135,56 @@ def test_failure_modes_tell_overshoot_stall_and_step_limit_apart():
     assert failure_mode('reach', episode([far, target + 0.1, far]), loop) == 'overshot'
     assert failure_mode('reach', episode([far, far + 0.5]), loop) == 'stalled'
     assert failure_mode('reach', episode([far, far], reason='step_limit'), loop) == 'step_limit'
+
+
+def test_margins_are_the_binding_criterions_slack_and_their_sign_is_success():
+    from exact.operators.criteria import margin
+
+    assert margin('reach', 0.27, 0.0) == pytest.approx(0.1) and margin('reach', 0.33, 0.0) == pytest.approx(-0.1)
+    assert margin('dig_dump', float('nan'), 0.55) == pytest.approx(0.1)
+    assert margin('dig_dump', float('nan'), 1.1, cycles=2) == pytest.approx(0.1)
+    # dig_dump_return: the smaller slack binds (a full bucket does not make up for a tip short of the return pose)
+    assert margin('dig_dump_return', 0.31, 1.0) == pytest.approx(-1 / 30)
+    assert margin('dig_dump_return', 0.0, 0.45) == pytest.approx(-0.1)
+    assert margin('reach', 0.3, 0.0) == 0.0  # on the tolerance: a success (<=), margin 0
+    with pytest.raises(ValueError, match='unknown task'):
+        margin('dig', 0.1, 1.0)
+
+
+def test_episodes_near_a_tolerance_give_the_count_range_and_flag_a_fragile_decision():
+    """The worn machine's first 10 dig_dump_return starts: the fitted model predicted return errors of 0.26-0.31 m
+    for the 0.3 m tolerance, 6/10 inside; the machine did 9/10. The pretest says the count was fragile."""
+    from exact.policy.eval.evaluate import closed_loop_metrics
+    from exact.policy.pretest.pretest import fragility, fragility_text
+
+    errors = [0.2927, 0.3108, 0.2810, 0.3104, 0.3080, 0.2591, 0.3076, 0.2659, 0.2702, 0.2783]
+
+    def episode(err, dumped=1.0):
+        from exact.operators.criteria import margin
+
+        ok = err <= 0.3 and dumped >= 0.5
+        return ClosedLoopEpisode(0, 0, np.zeros(4), ok, 400, 'still', err, dumped, '', np.zeros((2, 3)),
+                                 np.zeros((1, 4)), np.zeros((1, 4)), np.zeros(1),
+                                 margin=margin('dig_dump_return', err, dumped))
+
+    m = closed_loop_metrics([episode(e) for e in errors], [])
+    near = m['near_tolerance']
+    assert m['successes'] == 6 and near['band'] == 0.1
+    # within 0.03 m of 0.3 m: all but 0.2591 and 0.2659
+    assert (near['episodes'], near['successes'], near['failures']) == (8, 4, 4)
+    assert near['count_range'] == [2, 10]
+    assert [d['margin'] for d in m['episodes_detail']][1] == pytest.approx(-0.0108 / 0.3)
+    row = {**m, **decide(6, 10, 0.7)}
+    f = fragility(row, 0.7)
+    assert f['fragile'] and f['near_tolerance']['decisions'] == ['go', 'no-go', 'undecided']
+    text = fragility_text({**row, **f})
+    assert '8 of 10 predicted episodes ended within 10 % of a tolerance (4 inside, 4 outside)' in text
+    assert 'anywhere in 2-10' in text and 'could be go or no-go or undecided' in text
+    # far from every tolerance: nothing near, not fragile, no sentence
+    firm = closed_loop_metrics([episode(0.1) for _ in range(10)], [])
+    f = fragility({**firm, **decide(10, 10, 0.7)}, 0.7)
+    assert firm['near_tolerance']['count_range'] == [10, 10] and not f['fragile']
+    assert fragility_text({**firm, **decide(10, 10, 0.7), **f}) == ''
 
 
 def test_the_campaign_table_pairs_each_prediction_with_the_machine_and_ranks_them(tmp_path):

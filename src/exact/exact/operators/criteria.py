@@ -39,6 +39,22 @@ class Outcome:
     dumped: float  #: soil in the dump zone at the end [m^3]
     volume_error: float  #: relative soil-volume change (conservation check)
     detail: str = ''
+    margin: float = float('nan')  #: the binding criterion's relative slack (:func:`margin`): >= 0 iff success
+
+
+def margin(task: str, tip_error: float, dumped: float, cycles: int = 1) -> float:
+    """How far an episode's end lies inside (> 0) or outside (< 0) its task's criterion, as a fraction of the
+    binding tolerance: reach ``(0.3 - tip_error) / 0.3``; dig_dump ``(dumped - 0.5) / 0.5`` per cycle;
+    dig_dump_return the smaller of the two. ``margin >= 0`` exactly when the episode succeeds; a margin near 0
+    is an outcome that a small error of a model (or of the machine) can flip."""
+    volume = (dumped - DUMP_MIN_VOLUME * cycles) / (DUMP_MIN_VOLUME * cycles)
+    if task == 'reach':
+        return (REACH_TOLERANCE - tip_error) / REACH_TOLERANCE
+    if task == 'dig_dump':
+        return volume
+    if task == 'dig_dump_return':
+        return min(volume, (RETURN_TOLERANCE - tip_error) / RETURN_TOLERANCE)
+    raise ValueError(f'unknown task {task!r}')
 
 
 def evaluate(task: str, sim, start_tip: np.ndarray, steps: int, cycles: int = 1) -> Outcome:
@@ -62,4 +78,5 @@ def evaluate(task: str, sim, start_tip: np.ndarray, steps: int, cycles: int = 1)
                   f'return pose (<= {RETURN_TOLERANCE})')
     else:
         raise ValueError(f'unknown task {task!r}')
-    return Outcome(task, bool(ok), steps, err, dumped, sim.volume_error(), detail)
+    return Outcome(task, bool(ok), steps, err, dumped, sim.volume_error(), detail,
+                   margin(task, err, dumped, cycles))

@@ -520,8 +520,24 @@ def closed_loop_metrics(eps: list[ClosedLoopEpisode], demo_valves: list[Any]) ->
                     if len(per_ep) > 1 else math.nan})
     step = percentiles_ms(np.concatenate([e.step_s for e in eps]) if eps else [])
     out['policy_step'] = {**step, 'period_ratio_p99': step['p99_ms'] / 100.0}
+    out['near_tolerance'] = near_tolerance(eps)
     out['episodes_detail'] = [e.summary() for e in eps]
     return out
+
+
+#: ``near_tolerance``'s band: episodes whose criterion margin is within 10 % of the tolerance (0.03 m of a 0.3 m
+#: tip tolerance, 0.05 m^3 of the 0.5 m^3 dump)
+NEAR_MARGIN = 0.1
+
+
+def near_tolerance(eps: list[ClosedLoopEpisode], band: float = NEAR_MARGIN) -> dict[str, Any]:
+    """The episodes that ended within ``band`` of their criterion (``|margin| < band``, margins of
+    ``exact.operators.criteria.margin``) and the range of success counts they span: a model (or machine) error of
+    that size flips any of them, so the count lies anywhere in ``count_range``."""
+    near = [e for e in eps if abs(e.margin) < band]  # NaN margins (no criterion) are never near
+    ok, s = sum(e.success for e in eps), sum(e.success for e in near)
+    return {'band': band, 'episodes': len(near), 'successes': s, 'failures': len(near) - s,
+            'count_range': [ok - s, ok + len(near) - s]}
 
 
 def format_table(metrics: dict[str, Any]) -> str:

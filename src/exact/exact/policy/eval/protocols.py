@@ -32,6 +32,7 @@ just past the valves' dead zones (final positioning) has not stalled. The outcom
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -236,6 +237,7 @@ class ClosedLoopEpisode:
         valves: (steps, 4) valve commands applied [counts].
         actions: (steps, A) the policy's actions ([counts] or [rad]).
         step_s: (steps,) wall time of each policy step [s].
+        margin: The criterion's relative slack at the end (``exact.operators.criteria.margin``; >= 0: success).
     """
 
     index: int
@@ -251,12 +253,13 @@ class ClosedLoopEpisode:
     valves: np.ndarray
     actions: np.ndarray
     step_s: np.ndarray = field(repr=False)
+    margin: float = math.nan
 
     def summary(self) -> dict[str, Any]:
         """Plain-data record (for metrics JSON)."""
         return {'index': self.index, 'seed': self.seed, 'success': self.success, 'steps': self.steps,
                 'reason': self.reason, 'tip_error_m': self.tip_error, 'dumped_m3': self.dumped,
-                'detail': self.detail, 'start_joints': self.start_joints.tolist()}
+                'margin': self.margin, 'detail': self.detail, 'start_joints': self.start_joints.tolist()}
 
 
 class ClosedLoop:
@@ -359,7 +362,7 @@ class ClosedLoop:
                                  success=bool(outcome.success), steps=steps, reason=reason,
                                  tip_error=float(outcome.tip_error), dumped=float(outcome.dumped),
                                  detail=outcome.detail, tips=np.array(tips), valves=np.array(valves),
-                                 actions=np.array(actions), step_s=np.array(step_s))
+                                 actions=np.array(actions), step_s=np.array(step_s), margin=float(outcome.margin))
 
     def run(self, runner: Runner, progress: bool = False, desc: str = 'closed loop',
             on_episode: Callable[[ClosedLoopEpisode], None] | None = None) -> list[ClosedLoopEpisode]:

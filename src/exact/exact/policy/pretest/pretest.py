@@ -445,6 +445,7 @@ def _assemble(policy: Any, bags: Sequence[str | Path], ds: Any, fitted: Path, eq
     pred = closed['fitted']
     verdict = {k: pred[k] for k in ('decision', 'reason', 'successes', 'episodes', 'success_rate', 'success_ci95',
                                     'threshold')}
+    verdict.update(fragility(pred, config.threshold))
     if 'fitted_adapted' in closed:
         adapted = closed['fitted_adapted']
         verdict['adapted'] = {k: adapted[k] for k in ('decision', 'reason', 'successes', 'success_rate',
@@ -462,6 +463,29 @@ def _assemble(policy: Any, bags: Sequence[str | Path], ds: Any, fitted: Path, eq
         'render_resolution': list(resolution), 'verdict': verdict, 'closed_loop': closed, 'open_loop': offline,
         'modes': MODES,
     }
+
+
+def fragility(row: dict[str, Any], threshold: float) -> dict[str, Any]:
+    """How firm a row's predicted count is: its episodes near a tolerance (``near_tolerance``), the decisions
+    their count range allows, and ``fragile`` when one of those differs from the row's decision."""
+    near = row.get('near_tolerance')
+    if not near:
+        return {}
+    n = row['episodes']
+    allowed = sorted({decide(k, n, threshold)['decision'] for k in near['count_range']} | {row['decision']})
+    return {'near_tolerance': {**near, 'decisions': allowed}, 'fragile': len(allowed) > 1}
+
+
+def fragility_text(v: dict[str, Any]) -> str:
+    """One sentence on ``fragility`` (empty when no episode ended near a tolerance)."""
+    near = v.get('near_tolerance')
+    if not near or not near['episodes']:
+        return ''
+    lo, hi = near['count_range']
+    text = (f'{near["episodes"]} of {v["episodes"]} predicted episodes ended within {100 * near["band"]:.0f} % of '
+            f'a tolerance ({near["successes"]} inside, {near["failures"]} outside): an error of the model that size '
+            f'puts the count anywhere in {lo}-{hi}')
+    return text + (f', so the decision could be {" or ".join(near["decisions"])}' if v.get('fragile') else '')
 
 
 def format_result(result: dict[str, Any]) -> str:
@@ -484,6 +508,8 @@ def format_result(result: dict[str, Any]) -> str:
     lines.append(f'DECISION: {v["decision"].upper()} (predicted success {v["successes"]}/{v["episodes"]}, 95 % '
                  f'interval [{lo:.2f}, {hi:.2f}], threshold {v["threshold"]:.2f})'
                  + (f'; {v["recommendation"]}' if 'recommendation' in v else ''))
+    if fragility_text(v):
+        lines.append('NEAR THE TOLERANCE: ' + fragility_text(v))
     lines.append(f'wrote {result["files"].get("report", "")} and {result["files"]["result"]}')
     return '\n'.join(lines)
 
@@ -495,5 +521,6 @@ def excitation_seconds(summary: dict[str, Any]) -> float:
 
 
 __all__ = ['AUTO', 'EQ1_SPEC', 'FORMAT', 'MODES', 'STANDARD_SPEC', 'PretestConfig', 'Timings', 'closed_loop_rows',
-           'decide', 'excitation_seconds', 'failure_mode', 'fit_machine', 'format_result', 'heldout_rmse',
+           'decide', 'excitation_seconds', 'failure_mode', 'fit_machine', 'format_result', 'fragility',
+           'fragility_text', 'heldout_rmse',
            'load_measurements', 'open_loop', 'pretest', 'run_closed_loop']

@@ -12,6 +12,7 @@ from typing import Any
 from exact.constants import JOINT_NAMES
 from exact.policy.eval import report as eval_report
 from exact.policy.eval.report import _fmt, _img, _table_html
+from exact.policy.pretest.pretest import fragility_text
 from exact.workbench.htmlreport import _CSS
 
 _DECISION_CLASS = {'go': 'ok', 'no-go': 'bad', 'undecided': 'warn'}
@@ -27,6 +28,9 @@ def _verdict_html(r: dict[str, Any]) -> list[str]:
     cls = _DECISION_CLASS[v['decision']]
     parts = [f'<p class="verdict">Decision: <span class="{cls}">{html.escape(v["decision"].upper())}</span> '
              f'&mdash; predicted success {_ci(v)}; {html.escape(v["reason"])}.</p>']
+    if fragility_text(v):
+        cls = 'bad' if v.get('fragile') else ''
+        parts.append(f'<p class="near {cls}">Near the tolerance: {html.escape(fragility_text(v))}.</p>')
     if 'adapted' in v:
         a = v['adapted']
         parts.append(f'<p>Decoded for the fitted model: <span class="{_DECISION_CLASS[a["decision"]]}">'
