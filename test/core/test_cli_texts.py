@@ -47,7 +47,9 @@ _BLAS_THREADS = '''
 import ctypes, glob, os, sys
 from exact import cli
 if sys.argv[1] == 'main':
-    cli.main(['eval', '--checkpoint', 'missing.pt', '--data', 'missing', '--threads', '1'])  # fails: no file
+    # fails (no file); --render-resolution's type imports numpy while the arguments are parsed
+    cli.main(['eval', '--checkpoint', 'missing.pt', '--data', 'missing', '--render-resolution', '96x128',
+              '--threads', '1'])
 import numpy
 libs = glob.glob(os.path.join(os.path.dirname(numpy.__file__) + '.libs', 'libscipy_openblas64*'))
 if not libs:
@@ -79,5 +81,7 @@ def test_threads_option_holds_for_numpys_blas_pool_too():
 
     assert _blas_threads('main') == '1 1'
     assert _blas_threads('main', OPENBLAS_NUM_THREADS='2') == '2 2'
+    assert [cli.threads_option(a) for a in (['--threads', '3'], ['--threads=2'], ['--threads', 'x'], ['--threads'],
+                                            [])] == [3, 2, None, None, None]
     if (os.cpu_count() or 1) >= 2:
         assert _blas_threads('none').split()[0] == 'None' and int(_blas_threads('none').split()[1]) >= 2

@@ -66,11 +66,25 @@ def limit_blas_threads(threads: int | None) -> None:
         os.environ.setdefault(name, str(int(threads)))
 
 
+def threads_option(argv: list[str]) -> int | None:
+    """The value of ``--threads N`` / ``--threads=N`` in ``argv`` (None if absent or not a whole number: the
+    subcommand's parser then says what is wrong)."""
+    for i, arg in enumerate(argv):
+        value = argv[i + 1] if arg == '--threads' and i + 1 < len(argv) else (
+            arg.split('=', 1)[1] if arg.startswith('--threads=') else None)
+        if value is not None:
+            try:
+                return int(value)
+            except ValueError:
+                return None
+    return None
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     command = next((a for a in argv if not a.startswith('-')), None)
+    limit_blas_threads(threads_option(argv))  # before parsing: option types may import numpy (--render-resolution)
     args = build_parser(command if command in COMMANDS else None).parse_args(argv)
-    limit_blas_threads(getattr(args, 'threads', None))
     try:
         return int(args._module.run(args) or 0)
     except KeyboardInterrupt:
