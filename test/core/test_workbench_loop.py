@@ -2,6 +2,7 @@
 explained, a one-file user effect explains it; the HTML report renders in a real headless browser."""
 
 import re
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -117,6 +118,16 @@ def test_the_pretest_fit_takes_a_user_effect_as_candidate(reach, tmp_path):
     path, history = fit_machine(ds, AUTO, 1, tmp_path, candidates=(term,))
     assert 'StickReach' in path.read_text() and 'type: leak' not in path.read_text()
     assert history[0]['suggestion'] == f'{tmp_path / "round0.yaml"}+{term}@boom' and history[1]['kept'], history
+    # last, the kept structure with the joint sensors' noise (std from the residual), the motion as it was fitted
+    import yaml
+
+    assert history[-1]['step'] == 'sensor noise' and history[-1]['spec'] == history[1]['spec'] + '+noise'
+    kept, final = (yaml.safe_load(Path(h['file']).read_text()) for h in (history[1], history[-1]))
+    noise = [e for e in final['effects'] if e.get('type') == 'noise']
+    motion = [e for e in final['effects'] if e.get('type') != 'noise']
+    assert final['base'] == kept['base'] and motion == kept['effects']
+    assert len(noise) == 1 and all(0.0 < j['std'] < 0.005 for j in noise[0]['joints'].values()), noise
+    assert yaml.safe_load(path.read_text()) == final
     with pytest.raises(ConfigError, match='nowhere.py'):
         PretestConfig(candidates=('nowhere.py:Stiction',))
     with pytest.raises(ValueError, match='only the'):

@@ -14,7 +14,10 @@ Stages, each timed (``steps_s`` in the result):
 3. ``fit``: the machine's valve model. With a spec (``linear+delay+dead_zone``, a model YAML) it is fitted once;
    with ``auto`` the workbench builds it: ``STANDARD_SPEC`` fitted (round 0), then per round ``diagnose`` and the
    fit of its suggestion, until nothing is missing, the held-out free-run error stops falling (< 1 %) or
-   ``rounds`` are done.
+   ``rounds`` are done; last, the kept structure fitted once more with the joint sensors' ``noise`` (its std from
+   the residual; the motion's parameters come out the same): the policy and the machine's joint controller see
+   noisy positions on the machine, and that noise dithers commands out of the dead zones (without it the worn
+   stand-in's dig_dump_return ended 0.01 m further from the return pose, 2/5 successes against the machine's 4/5).
    Written as ``fitted.yaml`` (and ``eq1.yaml``, Eq. 1 fitted to the same bags: the paper's model of the machine).
 4. ``closed_loop_*``: the policy in the virtual excavator from ``episodes`` start states (the seeds ``exact eval``
    uses, 1_000_000 + i) on ``fitted`` (the prediction), on ``eq1`` (for comparison: what a pretest on the paper's
@@ -67,9 +70,10 @@ FORMAT = 'exact-pretest-1'
 AUTO = 'auto'
 #: Eq. 1, fitted: the paper's model structure.
 EQ1_SPEC = 'linear'
-#: Round 0 of ``AUTO``: the effects every excavator's valves show (``realistic.yaml``'s structure less payload, oil
-#: temperature and noise, which need signals). Starting from Eq. 1 instead, the diagnose rounds add one effect per
-#: joint a round and stalled at 0.44 rad swing free-run error on a worn machine's 120 s (this start: 0.03 rad).
+#: Round 0 of ``AUTO``: the effects every excavator's valves show (``realistic.yaml``'s structure less payload and
+#: oil temperature, which need signals, and the sensor noise, added after the rounds). Starting from Eq. 1 instead,
+#: the diagnose rounds add one effect per joint a round and stalled at 0.44 rad swing free-run error on a worn
+#: machine's 120 s (this start: 0.03 rad).
 STANDARD_SPEC = 'linear+delay+lag+dead_zone+saturation+asymmetry+flow_sharing'
 #: A round must cut the mean held-out free-run error by this fraction to be kept.
 MIN_GAIN = 0.01
@@ -227,7 +231,8 @@ def fit_machine(ds: Any, spec: str, rounds: int, out: Path, progress: bool = Fal
     if spec != AUTO:
         path, _ = fit(spec, 'fitted')
         return path, history
-    path, best = fit(standard_spec(ds), 'round0')
+    kept = standard_spec(ds)
+    path, best = fit(kept, 'round0')
     with tqdm(total=rounds, desc='fit (diagnose rounds)', unit='round', disable=not progress,
               dynamic_ncols=True) as bar:
         for r in range(1, rounds + 1):
@@ -243,7 +248,10 @@ def fit_machine(ds: Any, spec: str, rounds: int, out: Path, progress: bool = Fal
             if score > best * (1 - MIN_GAIN):
                 history[-1]['kept'] = False
                 break
-            path, best = new_path, score
+            path, best, kept = new_path, score, suggestion
+    if 'noise' not in kept.split('+'):
+        path, _ = fit(f'{kept}+noise', 'sensor_noise')
+        history[-1]['step'] = 'sensor noise'
     shutil.copyfile(path, out / 'fitted.yaml')
     return out / 'fitted.yaml', history
 
