@@ -1,0 +1,70 @@
+"""tools/pair_runs.py: a chunked campaign's machine runs (exact eval) joined with its predictions (exact pretest)
+start by start; missing or doubled starts are named, never silently dropped."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+spec = importlib.util.spec_from_file_location('pair_runs', ROOT / 'tools/pair_runs.py')
+pair_runs = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(pair_runs)
+
+
+def _episode(seed, err, dumped=1.0, steps=400):
+    return {'seed': seed, 'success': err <= 0.3 and dumped >= 0.5, 'tip_error_m': err, 'dumped_m3': dumped,
+            'steps': steps}
+
+
+def _write(folder: Path, kind: str, eps: list[dict]) -> Path:
+    folder.mkdir(parents=True)
+    if kind == 'eval':
+        data = {'task': 'dig_dump_return', 'closed_loop': {'rows': {'act': {'episodes_detail': eps}}}}
+        (folder / 'eval_metrics.json').write_text(json.dumps(data))
+    else:
+        data = {'task': 'dig_dump_return', 'closed_loop': {'fitted': {'episodes_detail': eps}}}
+        (folder / 'pretest.json').write_text(json.dumps(data))
+    return folder
+
+
+def test_chunks_pair_by_seed_with_gap_agreement_and_near_tolerance(tmp_path, capsys):
+    m1 = _write(tmp_path / 'm1', 'eval', [_episode(1, 0.29), _episode(2, 0.31, steps=380)])
+    m2 = _write(tmp_path / 'm2', 'eval', [_episode(3, 0.10), _episode(4, 0.20, dumped=0.4)])
+    p = _write(tmp_path / 'p', 'pretest', [_episode(4, 0.20), _episode(3, 0.12), _episode(2, 0.30),
+                                           _episode(1, 0.32)])
+    row = pair_runs.pair_row('worn', [m1, m2], [p])
+    assert row['starts'] == 4 and row['seeds'] == [1, 4]
+    assert row['machine']['successes'] == 2 and row['predicted']['successes'] == 3 and row['gap_points'] == 25.0
+    assert row['agree'] == 1  # only start 3 agrees (1: machine yes, 2: prediction yes, 4: the machine dumped 0.4)
+    assert row['tip_error_diff_mean_m'] == pytest.approx((0.03 - 0.01 + 0.02 + 0.0) / 4)
+    assert row['machine']['mean_steps'] == pytest.approx(395.0)
+    # near (|margin| < 0.1): machine starts 1, 2 (0.29, 0.31 m) and 4 (0.4 m^3 of 0.5: margin -0.2, not near)
+    assert row['machine']['near_tolerance'] == 2 and row['predicted']['near_tolerance'] == 2  # 0.30, 0.32 m
+    out = tmp_path / 'out'
+    assert pair_runs.main(['--row', 'worn', str(m1), str(m2), '--', str(p), '-o', str(out)]) == 0
+    text = (out / 'pairs.md').read_text()
+    assert '| worn | 4 | 2/4 | 3/4 | +25 | 1/4 |' in text and text in capsys.readouterr().out
+    assert json.loads((out / 'pairs.json').read_text())[0]['agree'] == 1
+
+
+def test_missing_or_doubled_starts_and_bad_folders_are_named(tmp_path, capsys):
+    m = _write(tmp_path / 'm', 'eval', [_episode(1, 0.2), _episode(2, 0.2)])
+    p = _write(tmp_path / 'p', 'pretest', [_episode(1, 0.2)])
+    with pytest.raises(pair_runs.PairError, match=r'machine only: \[2\]; prediction only: \[\]'):
+        pair_runs.pair_row('worn', [m], [p])
+    again = _write(tmp_path / 'again', 'eval', [_episode(2, 0.25)])
+    with pytest.raises(pair_runs.PairError, match='start 2 is in both .*m and .*again'):
+        pair_runs.pair_row('worn', [m, again], [p])
+    (tmp_path / 'empty').mkdir()
+    assert pair_runs.main(['--row', 'x', str(tmp_path / 'empty'), '--', str(p)]) == 1
+    assert 'empty: neither eval_metrics.json nor pretest.json' in capsys.readouterr().err
+    assert pair_runs.main(['--row', 'x', str(m), str(p)]) == 1
+    assert 'no "--" between' in capsys.readouterr().err
+    (tmp_path / 'bad').mkdir()
+    (tmp_path / 'bad' / 'pretest.json').write_text(json.dumps({'task': 'reach', 'closed_loop': {}}))
+    with pytest.raises(pair_runs.PairError, match='bad/pretest.json: no closed-loop episodes at closed_loop/fitted'):
+        pair_runs.episodes(tmp_path / 'bad')

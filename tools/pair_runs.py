@@ -1,0 +1,170 @@
+"""Pair the machine's closed loop with the pretest's prediction, start by start.
+
+A campaign run in chunks (``exact eval --plant MACHINE --episodes 10 --seed-base S`` on the machine and
+``exact pretest --episodes 10 --seed-base S`` on its bags, for several S) leaves one output folder per chunk. This
+joins them by start seed into one row per group:
+
+    tools/run.sh python tools/pair_runs.py --row worn runs/c8/machine_worn_* -- runs/c8/pretest_worn_* \\
+        --row cold runs/c8/machine_cold_* -- runs/c8/pretest_cold_* -o docs/pretest/runs/campaign8
+
+Per row: the machine's successes and the prediction's over the starts both ran (95 % Wilson intervals), the gap
+in points, how many starts agree (both succeed or both fail), the final tip error of both and their paired
+difference, the mean episode length, and the episodes near a tolerance (``exact.operators.criteria.margin``, from
+each episode's final tip error and dumped volume, so older outputs without margins count too). A
+start run twice in a group is an error (naming both folders), and so is a start one side lacks: nothing is
+silently left out. Writes OUT/pairs.json and OUT/pairs.md; prints the table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+from exact.operators.criteria import margin
+from exact.policy.eval.metrics import wilson_interval
+
+#: The result file of each kind of output folder and where its episodes are
+SOURCES = {'eval_metrics.json': ('closed_loop', 'rows', 'act'), 'pretest.json': ('closed_loop', 'fitted')}
+
+
+class PairError(ValueError):
+    """Folders that cannot be paired (named in the message)."""
+
+
+def episodes(folder: Path) -> dict[int, dict[str, Any]]:
+    """The closed-loop episodes of one ``exact eval`` (row 'act') or ``exact pretest`` (row 'fitted') folder, by
+    start seed."""
+    for name, keys in SOURCES.items():
+        path = folder / name
+        if path.is_file():
+            data = json.loads(path.read_text())
+            try:
+                task = data['task']
+                for k in keys:
+                    data = data[k]
+                return {int(e['seed']): {**e, 'folder': str(folder),
+                                         'margin': margin(task, e['tip_error_m'], e['dumped_m3'])}
+                        for e in data['episodes_detail']}
+            except (KeyError, TypeError) as exc:
+                raise PairError(f'{path}: no closed-loop episodes at {"/".join(keys)} ({exc})') from exc
+    raise PairError(f'{folder}: neither {" nor ".join(SOURCES)} (not an exact eval or exact pretest output)')
+
+
+def gather(folders: list[Path]) -> dict[int, dict[str, Any]]:
+    """The episodes of several folders by seed; a seed in two of them is an error."""
+    out: dict[int, dict[str, Any]] = {}
+    for folder in folders:
+        for seed, ep in episodes(folder).items():
+            if seed in out:
+                raise PairError(f'start {seed} is in both {out[seed]["folder"]} and {folder}')
+            out[seed] = ep
+    return out
+
+
+def _mean(values: list[float]) -> float:
+    vals = [v for v in values if v is not None and not math.isnan(v)]
+    return sum(vals) / len(vals) if vals else math.nan
+
+
+def _sd(values: list[float]) -> float:
+    m = _mean(values)
+    vals = [v for v in values if not math.isnan(v)]
+    return math.sqrt(sum((v - m) ** 2 for v in vals) / (len(vals) - 1)) if len(vals) > 1 else math.nan
+
+
+def _few(seeds: list[int]) -> str:
+    return str(seeds[:5])[:-1] + (', ...]' if len(seeds) > 5 else ']')
+
+
+def pair_row(name: str, machine: list[Path], predicted: list[Path], band: float = 0.1) -> dict[str, Any]:
+    """One row: the machine's episodes against the prediction's, start by start."""
+    m, p = gather(machine), gather(predicted)
+    if set(m) != set(p):
+        only_m, only_p = sorted(set(m) - set(p)), sorted(set(p) - set(m))
+        raise PairError(f'{name}: starts not on both sides (machine only: {_few(only_m)}; prediction only: '
+                        f'{_few(only_p)})')
+    seeds = sorted(m)
+    n = len(seeds)
+
+    def side(eps: dict[int, dict[str, Any]]) -> dict[str, Any]:
+        ok = sum(bool(eps[s]['success']) for s in seeds)
+        near = [s for s in seeds if abs(eps[s]['margin']) < band]
+        return {'successes': ok, 'success_ci95': list(wilson_interval(ok, n)),
+                'tip_error_mean_m': _mean([eps[s]['tip_error_m'] for s in seeds]),
+                'mean_steps': _mean([eps[s]['steps'] for s in seeds]), 'near_tolerance': len(near)}
+
+    diff = [p[s]['tip_error_m'] - m[s]['tip_error_m'] for s in seeds]
+    row = {'row': name, 'starts': n, 'seeds': [seeds[0], seeds[-1]] if seeds else [], 'machine': side(m),
+           'predicted': side(p), 'agree': sum(bool(m[s]['success']) == bool(p[s]['success']) for s in seeds),
+           'tip_error_diff_mean_m': _mean(diff), 'tip_error_diff_sd_m': _sd(diff), 'band': band}
+    row['gap_points'] = 100.0 * (row['predicted']['successes'] - row['machine']['successes']) / n if n else math.nan
+    return row
+
+
+def markdown(rows: list[dict[str, Any]]) -> str:
+    """The rows as a markdown table."""
+    head = ('| row | starts | the machine | predicted | gap [points] | starts agreeing | final tip error [m] machine / '
+            'predicted (paired difference, sd) | mean steps machine / predicted | near a tolerance machine / '
+            'predicted |')
+    lines = [head, '|' + '---|' * 9]
+    for r in rows:
+        m, p = r['machine'], r['predicted']
+        lines.append(f'| {r["row"]} | {r["starts"]} | {m["successes"]}/{r["starts"]} | {p["successes"]}/{r["starts"]} '
+                     f'| {r["gap_points"]:+.0f} | {r["agree"]}/{r["starts"]} | {m["tip_error_mean_m"]:.3f} / '
+                     f'{p["tip_error_mean_m"]:.3f} ({r["tip_error_diff_mean_m"]:+.3f}, {r["tip_error_diff_sd_m"]:.3f}) '
+                     f'| {m["mean_steps"]:.0f} / {p["mean_steps"]:.0f} | {m["near_tolerance"]} / '
+                     f'{p["near_tolerance"]} |')
+    return '\n'.join(lines) + '\n'
+
+
+def parse_rows(argv: list[str]) -> list[tuple[str, list[Path], list[Path]]]:
+    """``--row NAME MACHINE_DIR... -- PREDICTED_DIR...`` groups (argparse cannot split them at ``--``)."""
+    rows, i = [], 0
+    while i < len(argv):
+        if argv[i] != '--row' or i + 1 >= len(argv):
+            raise PairError(f'expected --row NAME MACHINE_DIR... -- PREDICTED_DIR..., got {argv[i:i + 3]}')
+        name, j = argv[i + 1], i + 2
+        k = argv.index('--', j) if '--' in argv[j:] else -1
+        if k < 0:
+            raise PairError(f'--row {name}: no "--" between the machine\'s folders and the prediction\'s')
+        end = next((x for x in range(k + 1, len(argv)) if argv[x] == '--row'), len(argv))
+        machine, predicted = [Path(a) for a in argv[j:k]], [Path(a) for a in argv[k + 1:end]]
+        if not machine or not predicted:
+            raise PairError(f'--row {name}: needs folders on both sides of "--"')
+        rows.append((name, machine, predicted))
+        i = end
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('-o', '--out', type=Path, help='folder for pairs.json and pairs.md (default: print only)')
+    parser.add_argument('--band', type=float, default=0.1, help='near a tolerance: |margin| below this (default 0.1)')
+    out_args = [a for a in argv if a in ('-h', '--help')]
+    for flag in ('-o', '--out', '--band'):
+        if flag in argv:
+            i = argv.index(flag)
+            out_args += argv[i:i + 2]
+            argv = argv[:i] + argv[i + 2:]
+    opts = parser.parse_args(out_args)
+    try:
+        rows = [pair_row(name, m, p, opts.band) for name, m, p in parse_rows(argv)]
+    except PairError as exc:
+        print(f'pair_runs: {exc}', file=sys.stderr)
+        return 1
+    text = markdown(rows)
+    print(text, end='')
+    if opts.out:
+        opts.out.mkdir(parents=True, exist_ok=True)
+        (opts.out / 'pairs.json').write_text(json.dumps(rows, indent=2) + '\n')
+        (opts.out / 'pairs.md').write_text(text)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
