@@ -198,12 +198,14 @@ def test_a_flooded_bus_does_not_delay_the_watchdog(make_rig):
             r.target = None
             t_last = r.sent[-1]  # stamp of the last command (ROS time = wall time here)
             r.spin_until(lambda: r.last() == N4, 'neutral')
-            first = next(f for f in r.frames if f.timestamp > t_last and f.values == N4)
-            delays.append(first.timestamp - t_last)
             # the bridge's receipt of the last accepted command, on the wall clock of the frame stamps: the
             # watchdog's own reference (publish -> receipt is DDS, which a starved process delays with or
             # without the flood: 301 ms from the publish once on a loaded CI clone, the watchdog firing at 210 ms)
             received = time.time() - r.node.bridge.safety.last_command_age(time.monotonic())
+            # the first neutral frame after that receipt: a starved publisher can leave a gap over the timeout
+            # before its last command, and the neutral frame of that (right) timeout comes before the receipt
+            first = next(f for f in r.frames if f.timestamp > received and f.values == N4)
+            delays.append(first.timestamp - t_last)
             from_receipt.append(first.timestamp - received)
     finally:
         flood.stop.set()

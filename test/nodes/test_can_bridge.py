@@ -218,12 +218,16 @@ def test_silence_gives_neutral_frames_within_200_ms(make_rig):
     r.target = None  # silence from here
     t_last = r.sent[-1]
     r.spin_until(lambda: r.last() == N4, 'neutral frames')
-    first = next(f for f in r.frames if f.timestamp > t_last and f.values == N4)
+    # the first neutral frame after the bridge received the last command (on the frames' wall clock): a publisher
+    # starved for over 0.15 s before its last command has the watchdog fire (rightly) before that receipt
+    received = time.time() - r.node.bridge.safety.last_command_age(time.monotonic())
+    first = next(f for f in r.frames if f.timestamp > received and f.values == N4)
     last_moving = max(f.timestamp for f in r.frames if f.values != N4)
     delay = first.timestamp - t_last
     print(f'watchdog 0.15 s: first neutral frame {1e3 * delay:.1f} ms after the last command, '
+          f'{1e3 * (first.timestamp - received):.1f} ms after its receipt, '
           f'{1e3 * (first.timestamp - last_moving):.1f} ms after the last moving frame')
-    assert 0.15 <= delay <= 0.2, delay
+    assert 0.15 - 0.005 <= first.timestamp - received and delay <= 0.2, (first.timestamp - received, delay)
     assert last_moving > t_last + 0.13  # the command was held (re-sent every cycle) until the watchdog
     st = r.new_status()
     assert st.state == STATE_WATCHDOG_NEUTRAL and st.watchdog_trips == trips + 1
