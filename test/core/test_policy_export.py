@@ -16,7 +16,7 @@ import torch
 from exact.constants import NEUTRAL
 from exact.policy.checkpoint import CheckpointError, load_checkpoint, run_checkpoints, save_checkpoint
 from exact.policy.config import PolicyConfig
-from exact.policy.export import CHECK_TOLERANCE, check_export, load_policy, read_manifest
+from exact.policy.export import CHECK_TOLERANCE, check_export, export_policy, load_policy, read_manifest
 from exact.policy.inference import PolicyAverage, PolicyRunner
 from exact.policy.model.act import build_act
 from exact.policy.normalize import Normalizer
@@ -138,6 +138,28 @@ def test_in_memory_exports_are_reused_only_for_the_same_weights(exported, monkey
     # another input size is another graph; the cache stays bounded
     PolicyRunner(changed.model, changed.normalizer, backend='onnxruntime', threads=1, input_size=(64, 96))
     assert len(calls) == 3 and len(runtime._EXPORTS) == 3 <= runtime.EXPORT_CACHE_SIZE
+
+
+def test_an_export_carries_the_execution_it_was_given(tmp_path):
+    """``exact export --execution ensemble:m=0.01`` (the dig tasks' recipe): both backends run the export so without
+    being told, the weights are the training's; a run-time-only execution is refused, naming the spec."""
+    run = make_run(tmp_path / 'run', members=1, temporal_ensemble_m=-0.2)
+    out = tmp_path / 'out'
+    manifest = export_policy(run, out, execution='ensemble:m=0.01')
+    assert manifest['execution']['temporal_ensemble_m'] == 0.01 and manifest['execution']['set_at_export'] == \
+        'ensemble:m=0.01'
+    assert all(m['config']['temporal_ensemble_m'] == 0.01 for m in read_manifest(out)['members'])
+    trained = load_checkpoint(run / 'member_0' / 'checkpoint.pt')
+    shipped = load_checkpoint(out / 'member_0.pt')
+    assert trained.config.temporal_ensemble_m == -0.2 and shipped.config.temporal_ensemble_m == 0.01
+    assert all(torch.equal(v, shipped.model.state_dict()[k]) for k, v in trained.model.state_dict().items())
+    for backend in ('torch', 'onnxruntime'):
+        runner = load_policy(out, backend)
+        assert (runner.ensembler.mode, runner.ensembler.m) == ('ensemble', 0.01)
+    assert export_policy(run, tmp_path / 'off', execution='off')['execution']['temporal_ensemble_mode'] == 'off'
+    assert export_policy(run, tmp_path / 'plain')['execution']['temporal_ensemble_m'] == -0.2
+    with pytest.raises(ValueError, match="horizon:h=10.*--execution"):
+        export_policy(run, tmp_path / 'h', execution='horizon:h=10')
 
 
 def test_the_in_graph_resize_is_area_interpolation(exported):

@@ -56,14 +56,18 @@ def is_export(path: str | Path) -> bool:
 
 
 def export_policy(source: str | Path | Sequence[str | Path], out_dir: str | Path,
-                  input_size: tuple[int, int] | None = None, on_member: Callable[[int, int], None] | None = None
-                  ) -> dict[str, Any]:
+                  input_size: tuple[int, int] | None = None, on_member: Callable[[int, int], None] | None = None,
+                  execution: str | None = None) -> dict[str, Any]:
     """Export the checkpoints ``source`` stands for (a file, a run, a run of members, or a list) into ``out_dir``.
 
     ``input_size``: (H, W) of the images the exported graph takes (a whole multiple of the model's size, resized
-    inside the graph); default the model's. ``on_member(i, n)`` is called before member i of n. Returns the
-    manifest (also written to ``out_dir/policy.json``).
+    inside the graph); default the model's. ``on_member(i, n)`` is called before member i of n. ``execution``:
+    the execution the export runs with by default ('ensemble[:m=M]' or 'off'; e.g. the dig tasks' recipe
+    'ensemble:m=0.01'), stored as the members' ``temporal_ensemble_mode`` / ``_m`` (inference settings, not
+    weights), so the node, ``exact eval`` and ``exact pretest`` run it so unless told otherwise; default the
+    training config's. Returns the manifest (also written to ``out_dir/policy.json``).
     """
+    set_execution = _stored_execution(execution)
     paths = _checkpoint_paths(source)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -73,6 +77,7 @@ def export_policy(source: str | Path | Sequence[str | Path], out_dir: str | Path
         if on_member is not None:
             on_member(i, len(paths))
         ckpt = load_checkpoint(path, device='cpu')
+        set_execution(ckpt)
         if first is not None:
             _check_member(first, ckpt.config, path)
         first = first or ckpt.config
@@ -84,8 +89,31 @@ def export_policy(source: str | Path | Sequence[str | Path], out_dir: str | Path
                         'step': ckpt.step, 'revision': ckpt.revision, 'normalizer': ckpt.normalizer.to_dict(),
                         'config': ckpt.config.to_dict()})
     manifest = _manifest(first, graph.input_hw, members)
+    manifest['execution']['set_at_export'] = execution
     _write_json(out / MANIFEST, manifest)
     return manifest
+
+
+def _stored_execution(spec: str | None) -> Callable[[Any], None]:
+    """What ``export_policy(execution=spec)`` does to each loaded checkpoint: sets its config's execution fields
+    (the model keeps its config object, which ``save_checkpoint`` writes). Only what those two fields can hold."""
+    if spec is None:
+        return lambda ckpt: None
+    from dataclasses import replace
+
+    from exact.policy.execution import parse_execution
+
+    ex = parse_execution(spec)
+    if ex.kind not in ('ensemble', 'off'):
+        raise ValueError(f"execution {spec!r}: an export stores 'ensemble[:m=M]' or 'off' (the members' "
+                         f"temporal_ensemble_mode and _m); give {ex.kind!r} at run time (--execution)")
+
+    def apply(ckpt) -> None:
+        cfg = ckpt.config
+        ckpt.config = ckpt.model.config = replace(cfg, temporal_ensemble_mode=ex.kind,
+                                                  temporal_ensemble_m=cfg.temporal_ensemble_m if ex.m is None
+                                                  else ex.m)
+    return apply
 
 
 def _manifest(cfg: PolicyConfig, input_hw: tuple[int, int], members: list[dict]) -> dict[str, Any]:

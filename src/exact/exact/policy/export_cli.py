@@ -2,6 +2,7 @@
 
     exact export runs/reach -o params/policies/reach_cpu --data bags/reach          # export + check
     exact export runs/reach -o out/reach_480 --input-size 480x640                   # resize inside the graph
+    exact export runs/ddr -o out/ddr --execution ensemble:m=0.01                    # run with ACT's m by default
     exact export --check params/policies/reach_cpu --data bags/reach                # check an export again
 
 Every member of RUN (a checkpoint, a run, a run of ``--members``) becomes ``member_<i>.onnx`` and a weights-only
@@ -26,6 +27,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--input-size', type=_size, metavar='HxW', help='image size the exported graph takes, a '
                         "whole multiple of the model's (e.g. 480x640 for a 96x128 model: mean-pooled inside the "
                         "graph); default the model's")
+    parser.add_argument('--execution', metavar='SPEC', help="the execution the export runs with unless told "
+                        "otherwise: 'ensemble[:m=M]' or 'off' (the dig tasks' recipe: ensemble:m=0.01); default the "
+                        "training config's")
     parser.add_argument('--check', action='store_true', help='only check an existing export (SOURCE) again')
     parser.add_argument('--data', nargs='+', default=[], metavar='BAG', help='bags whose recorded steps the check '
                         'feeds both backends (default: random inputs only)')
@@ -56,13 +60,15 @@ def run(args: argparse.Namespace) -> int:
                 bar.total = n
                 bar.update(i - bar.n)
 
-            manifest = export_policy(args.source, args.out, input_size=args.input_size, on_member=on_member)
+            manifest = export_policy(args.source, args.out, input_size=args.input_size, on_member=on_member,
+                                     execution=args.execution)
             bar.update(bar.total - bar.n)
             bar.close()
-            images = manifest['inputs']['images']
+            images, ex = manifest['inputs']['images'], manifest['execution']
             print(f"exported {len(manifest['members'])} member(s) of {args.source} to {args.out}: streams "
                   f"{images['streams']}, input {images['input_height']}x{images['input_width']} (model "
-                  f"{images['model_height']}x{images['model_width']}), chunk {manifest['execution']['chunk_size']}")
+                  f"{images['model_height']}x{images['model_width']}), chunk {ex['chunk_size']}, execution "
+                  f"{ex['temporal_ensemble_mode']} m={ex['temporal_ensemble_m']:g}")
         result = check_export(target, bags=args.data, steps=args.steps, threads=args.threads)
     except (BagError, CheckpointError, FileNotFoundError, ValueError) as exc:
         print(f'exact export: {exc}', file=sys.stderr)
