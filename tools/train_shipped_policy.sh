@@ -1,13 +1,23 @@
 #!/usr/bin/env bash
-# The shipped reach policy (params/policies/reach_cpu), reproducibly: 8 reach demonstrations from the virtual
-# excavator (exact generate, seed 0, 96x128), the cpu.yaml recipe's 3 members (seeds 0, 1, 2: what
-# `exact train --members 3` trains one after the other, here as 3 processes of 1 thread each, about 20 min on
-# 2 idle cores), then `exact export` of the run with its check against torch on recorded steps.
-#   tools/run.sh tools/train_shipped_policy.sh [OUT]        # default runs/ship; copies nothing into params/
+# The shipped policies, reproducibly: demonstrations from the virtual excavator (exact generate, seed 0, 96x128),
+# the cpu.yaml recipe's 3 members (seeds 0, 1, 2: what `exact train --members 3` trains one after the other, here
+# as 3 processes of 1 thread each), then `exact export` of the run with its check against torch on recorded steps
+# and the reference outputs the tests compare with.
+#   tools/run.sh tools/train_shipped_policy.sh [OUT] [TASK]   # default runs/ship reach; copies nothing into params/
+#     reach             8 demonstrations, the config's execution (m = -0.2)    -> params/policies/reach_cpu
+#     dig_dump_return   24 demonstrations, exported with ensemble:m=0.01      -> params/policies/dig_dump_return_cpu
+# About 20 min (reach) / 60 min (dig_dump_return: 10 min of demonstrations, 3 x 30 min of training) on 2 idle cores.
 # Afterwards: `exact eval --checkpoint OUT/export --data OUT/data --backend onnxruntime` (the README's numbers),
-# and copy OUT/export to params/policies/reach_cpu to ship it.
+# and copy OUT/export to params/policies/TASK_cpu to ship it.
 set -euo pipefail
 out="${1:-runs/ship}"
-python -m exact generate --task reach --out "$out/data" --resolution 96x128 --seed 0 --overwrite
-"$(dirname "$0")/train_members.sh" reach "$out/data" "$out"
-python -c "from exact.policy.export import write_reference; print(write_reference('$out/export', 'bags/reach'))"
+task="${2:-reach}"
+case "$task" in
+  reach) episodes=8; execution=""; workers=1 ;;
+  dig_dump_return) episodes=24; execution="ensemble:m=0.01"; workers=2 ;;
+  *) echo "train_shipped_policy.sh: no shipped recipe for task '$task' (reach, dig_dump_return)" >&2; exit 2 ;;
+esac
+python -m exact generate --task "$task" --episodes "$episodes" --out "$out/data" --resolution 96x128 --seed 0 \
+  --workers "$workers" --overwrite
+"$(dirname "$0")/train_members.sh" "$task" "$out/data" "$out" $execution
+python -c "from exact.policy.export import write_reference; print(write_reference('$out/export', 'bags/$task'))"
