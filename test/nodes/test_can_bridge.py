@@ -8,6 +8,8 @@ the installed console scripts and ends them with SIGTERM.
 
 from __future__ import annotations
 
+import gc
+import os
 import signal
 import time
 import uuid
@@ -430,3 +432,24 @@ def test_a_failed_configure_ends_the_autostarted_process_with_code_1():
     out, _ = proc.communicate(timeout=20)
     assert proc.returncode == 1, out
     assert 'configure failed: DBC /nonexistent/excavator.dbc' in out and 'DBC file not found' in out
+
+
+def _native_threads() -> int:
+    """Threads of this process, native ones included (a Fast DDS participant runs about eight)."""
+    gc.collect()
+    return len(os.listdir('/proc/self/task'))
+
+
+def test_destroying_the_bridge_frees_its_dds_participant_at_once():
+    # rclpy's LifecycleNode keeps the rcl node (and the context's participant) alive in its state machine until
+    # the garbage collector takes the Python object; participants left so to interpreter exit can deadlock it
+    warm = Rig()  # process-wide threads (logging, the first participant's shared ones) start once
+    warm.close()
+    before = _native_threads()
+    r = Rig()
+    r.configure()
+    opened = _native_threads()
+    r.close()  # r, its nodes and its context object stay referenced here
+    closed = _native_threads()
+    assert opened >= before + 4, (before, opened)  # the measure sees a participant
+    assert closed <= before, f'{closed - before} threads left after destroy_node ({before} -> {opened} -> {closed})'

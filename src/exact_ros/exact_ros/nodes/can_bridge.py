@@ -237,6 +237,11 @@ class CanBridge(LifecycleNode):
     def destroy_node(self) -> None:
         self.close_bus('exit')
         super().destroy_node()
+        # rclpy's LifecycleNode leaves its state machine, which holds the rcl node, to the garbage collector, and
+        # with it the context's DDS participant (Fast DDS 2.14 can deadlock destroying one at interpreter exit)
+        machine = getattr(self, '_state_machine', None)
+        if machine is not None:
+            machine.destroy_when_not_in_use()
 
     # ------------------------------------------------------------------ the reader thread
     def _read_bus(self) -> None:
