@@ -6,6 +6,7 @@
 #   tools/run.sh tools/train_shipped_policy.sh [OUT] [TASK]   # default runs/ship reach; copies nothing into params/
 #     reach             8 demonstrations, the config's execution (m = -0.2)    -> params/policies/reach_cpu
 #     dig_dump_return   24 demonstrations, exported with ensemble:m=0.01      -> params/policies/dig_dump_return_cpu
+#     dig_dump          24 demonstrations, exported with ensemble:m=0.01      (campaign 4's recipe: 50/50; not shipped yet)
 # About 20 min (reach) / 60 min (dig_dump_return: 10 min of demonstrations, 3 x 30 min of training) on 2 idle cores.
 # Afterwards: `exact eval --checkpoint OUT/export --data OUT/data --backend onnxruntime` (the README's numbers),
 # and copy OUT/export to params/policies/TASK_cpu to ship it.
@@ -14,8 +15,8 @@ out="${1:-runs/ship}"
 task="${2:-reach}"
 case "$task" in
   reach) episodes=8; execution=""; workers=1 ;;
-  dig_dump_return) episodes=24; execution="ensemble:m=0.01"; workers=2 ;;
-  *) echo "train_shipped_policy.sh: no shipped recipe for task '$task' (reach, dig_dump_return)" >&2; exit 2 ;;
+  dig_dump_return|dig_dump) episodes=24; execution="ensemble:m=0.01"; workers=2 ;;
+  *) echo "train_shipped_policy.sh: no shipped recipe for task '$task' (reach, dig_dump_return, dig_dump)" >&2; exit 2 ;;
 esac
 python -m exact generate --task "$task" --episodes "$episodes" --out "$out/data" --resolution 96x128 --seed 0 \
   --workers "$workers" --overwrite
