@@ -68,6 +68,27 @@ def test_soil_conserved_over_dig_dump(sim):
     assert sim.volume_error() < 1e-9
 
 
+def test_a_dig_tasks_start_does_not_depend_on_the_episode_before(sim):
+    """Start i is a function of its seed alone: drawn over the original surface, not over the dig zone the
+    previous episode in the process left dug (which made exact generate's data depend on --workers and exact
+    eval's starts on the chunking and on the policy's own digging)."""
+    from exact.machine import kinematics
+
+    op = ScriptedOperator('dig_dump', sim)
+    sim.reset()
+    fresh = np.array([op.start_pose(np.random.default_rng(s)) for s in range(6)])
+    ter = sim.terrain
+    ter.height[ter.zone_mask(ter.dig_zone)] -= 0.4  # the dig zone as a dig episode leaves it
+    try:
+        tips = np.array([kinematics.bucket_tip(sim.machine, q) for q in fresh])
+        dug = ter.height_at(tips[:, 0], tips[:, 1]) - ter.height_at(tips[:, 0], tips[:, 1], ter.original)
+        np.testing.assert_allclose(dug, -0.4, atol=1e-9)  # every start hovers over soil the episode before dug
+        again = np.array([op.start_pose(np.random.default_rng(s)) for s in range(6)])
+    finally:
+        sim.reset()
+    np.testing.assert_array_equal(again, fresh)
+
+
 def test_same_seed_same_bag(tmp_path):
     a = generate('reach', 1, tmp_path / 'a', seed=7, resolution=(24, 32), progress=False)
     b = generate('reach', 1, tmp_path / 'b', seed=7, resolution=(24, 32), progress=False)

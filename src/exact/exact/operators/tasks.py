@@ -89,7 +89,12 @@ class ScriptedOperator:
 
     # ------------------------------------------------------------------ episode
     def start_pose(self, rng: np.random.Generator) -> np.ndarray:
-        """A varied start pose for the task (joints [rad])."""
+        """A varied start pose for the task (joints [rad]): a function of ``rng`` alone.
+
+        Drawn over the site's original surface, which every episode starts on (``sim.reset``), not over the
+        surface the previous episode left: otherwise a dig task's start i depends on what ran before it in the
+        process (the worker count of ``exact generate``, the chunking of ``exact eval``, the policy's own digging).
+        """
         ter = self.sim.terrain
         for _ in range(200):
             if self.task == 'reach':
@@ -101,7 +106,7 @@ class ScriptedOperator:
                 dz = ter.dig_zone
                 r = math.hypot(dz.center_x, dz.center_y) + rng.uniform(-0.6, 0.6)
                 az = math.atan2(dz.center_y, dz.center_x) + rng.uniform(-0.2, 0.2)
-                z = float(ter.height_at(r * math.cos(az), r * math.sin(az))) + rng.uniform(0.9, 1.5)
+                z = float(ter.height_at(r * math.cos(az), r * math.sin(az), ter.original)) + rng.uniform(0.9, 1.5)
                 pitch = rng.uniform(-1.9, -1.4)
             tip = np.array([r * math.cos(az), r * math.sin(az), z])
             res = kinematics.inverse_kinematics(self.machine, tip, pitch, swing_hint=az, adjust_pitch=True)
