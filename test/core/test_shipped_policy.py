@@ -1,6 +1,6 @@
-"""The shipped policies (params/policies/*: reach_cpu, dig_dump_return_cpu): each loads on both backends, is the
-cpu.yaml recipe, and the current code computes on a recorded input what it computed when the policy was exported
-(reference.json)."""
+"""The shipped policies (params/policies/*: reach_cpu, dig_dump_cpu, dig_dump_return_cpu): each loads on both
+backends, is the cpu.yaml recipe, and the current code computes on a recorded input what it computed when the policy
+was exported (reference.json)."""
 
 from __future__ import annotations
 
@@ -22,8 +22,9 @@ SHIPPED = sorted(p for p in (ROOT / 'params' / 'policies').iterdir() if p.is_dir
 #: and inference settings that are not part of the weights (the execution a dig task's export is given).
 FREE = ('seed', 'members', 'inference_autocast', 'device', 'temporal_ensemble_mode', 'temporal_ensemble_m')
 #: What each shipped policy is: its action space, and the execution its task's recipe runs (the README's table).
-SHIPPED_AS = {'reach_cpu': ('valve', 'ensemble', -0.2), 'dig_dump_return_cpu': ('joint', 'ensemble', 0.01)}
-TASK = {'reach_cpu': 'reach', 'dig_dump_return_cpu': 'dig_dump_return'}
+SHIPPED_AS = {'reach_cpu': ('valve', 'ensemble', -0.2), 'dig_dump_cpu': ('valve', 'ensemble', 0.01),
+              'dig_dump_return_cpu': ('joint', 'ensemble', 0.01)}
+TASK = {'reach_cpu': 'reach', 'dig_dump_cpu': 'dig_dump', 'dig_dump_return_cpu': 'dig_dump_return'}
 
 
 def test_the_policies_shipped_are_the_ones_the_readme_names():
