@@ -7,7 +7,8 @@
 #     reach             8 demonstrations, the config's execution (m = -0.2)    -> params/policies/reach_cpu
 #     dig_dump_return   24 demonstrations, exported with ensemble:m=0.01      -> params/policies/dig_dump_return_cpu
 #     dig_dump          24 demonstrations, exported with ensemble:m=0.01      -> params/policies/dig_dump_cpu
-# About 20 min (reach) / 60 min (dig_dump_return: 10 min of demonstrations, 3 x 30 min of training) on 2 idle cores.
+# About 20 min (reach) / 21-27 min (dig tasks: 6-10 min of demonstrations, then the 3 members at once, 14-16 min)
+# on 2 idle cores (AMD EPYC).
 # Afterwards: `exact eval --checkpoint OUT/export --data OUT/data --backend onnxruntime` (the README's numbers),
 # and copy OUT/export to params/policies/TASK_cpu to ship it.
 set -euo pipefail
