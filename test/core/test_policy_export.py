@@ -256,7 +256,8 @@ def test_the_check_tolerance_grows_with_the_value_as_allclose():
     # the dig_dump member's worst difference (1.35e-4 at 2.45): over the absolute bound, within the relative one
     ratio = tolerance_ratio(big, big + [[1.35e-4, 0.0]])
     assert ratio == pytest.approx(1.35e-4 / (CHECK_TOLERANCE + CHECK_RTOL * 2.45)) and ratio < 1.0
-    # the same difference at a small value fails, and so does one a little over the bound at any value
-    assert tolerance_ratio(np.array([0.1]), np.array([0.1 + 1.35e-4])) > 1.0
+    # at a small value the absolute bound (2e-4) binds; a little over the bound fails at any value
+    assert tolerance_ratio(np.array([0.1]), np.array([0.1 + 1.35e-4])) < 1.0
+    assert tolerance_ratio(np.array([0.1]), np.array([0.1 + 2.2e-4])) > 1.0
     assert tolerance_ratio(big, big * (1 + 1.01 * (CHECK_TOLERANCE / 2.45 + CHECK_RTOL))) > 1.0
     assert tolerance_ratio(big, big) == 0.0

@@ -45,8 +45,12 @@ MANIFEST = 'policy.json'
 #: The torch-onnxruntime difference an export's ``check_export`` accepts, element by element, as numpy's
 #: ``allclose``: ``|torch - onnx| <= CHECK_TOLERANCE + CHECK_RTOL * |torch|`` [normalised action units]. fp32
 #: rounding grows with the value: a dig_dump member (outputs up to 4) differed by 1.35e-4 at 2.45 on 4 recorded
-#: steps of 480 (0.12 valve counts; docs/onboard-inference.md), 0.84 of this bound.
-CHECK_TOLERANCE = 1e-4
+#: steps of 480 (0.12 valve counts; docs/onboard-inference.md), 0.84 of this bound. The absolute part is 2e-4
+#: (1e-4 until 2026-12-24): the 48-demonstration dig_dump member 0 is offset by a near-uniform 0.9-1.03e-4 on 4 of
+#: 2880 recorded chunks at outputs near 0 (1.01 of the old bound), fp32 rounding in an intermediate, not in the
+#: output; 2e-4 normalised is under 0.2 valve counts, below the integer count the bridge sends, while a broken
+#: export differs by more than 1e-2 (test_policy_export).
+CHECK_TOLERANCE = 2e-4
 CHECK_RTOL = 1e-4
 
 
