@@ -253,7 +253,7 @@ def test_the_check_tolerance_grows_with_the_value_as_allclose():
     from exact.policy.export import CHECK_RTOL, tolerance_ratio
 
     big = np.array([[2.45, -0.3]])
-    # the dig_dump member's worst difference (1.35e-4 at 2.45): over the absolute bound, within the relative one
+    # the 24-demonstration dig_dump member's worst difference (1.35e-4 at 2.45): within the allclose bound
     ratio = tolerance_ratio(big, big + [[1.35e-4, 0.0]])
     assert ratio == pytest.approx(1.35e-4 / (CHECK_TOLERANCE + CHECK_RTOL * 2.45)) and ratio < 1.0
     # at a small value the absolute bound (2e-4) binds; a little over the bound fails at any value
