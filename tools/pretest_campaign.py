@@ -14,6 +14,14 @@ own pretest.json / report.html under OUT/<machine>_<seconds>s/.
 collects campaigns (VARIANT=DIR) into one table: a row per machine x variant x decoding (as trained / decoded for
 the fitted model), the machine's success against the fitted-model pretest, the Eq. 1 pretest and the open-loop
 protocol, the gap in points and the rank correlation (Spearman) over the rows.
+
+    tools/run.sh python tools/pretest_campaign.py --collect-chunks dd48=docs/pretest/runs/campaign11_dd48 \
+        -o docs/pretest/dig_dump
+
+collects the same table from chunk folders run by hand, each named ``VARIANT[_eq1]_{machine|pretest}_MACHINE_SEED``
+(``exact eval --plant`` -> eval_metrics.json, ``exact pretest`` -> pretest.json; VARIANT ``decoded`` is the policy
+decoded for the fitted model, ``final`` / ``astrained`` the policy as trained), a start counted once per row, with
+how many of the starts run on both sides agree.
 """
 
 from __future__ import annotations
@@ -21,6 +29,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from collections import defaultdict
 from pathlib import Path
 
 from exact.policy.pretest.pretest import PretestConfig, pretest
@@ -106,6 +115,69 @@ def collect(specs: list[str]) -> list[dict]:
     return rows
 
 
+#: Chunk variants that are the policy itself: as trained, or (``decoded``) decoded for the fitted model.
+AS_ITSELF = ('final', 'astrained', 'decoded')
+
+
+def _chunk(folder: Path) -> tuple[str, str, str]:
+    """``VARIANT[_eq1]_{machine|pretest}_MACHINE_SEED`` -> (variant, kind, machine)."""
+    parts = [p for p in folder.name.split('_') if p != 'eq1']
+    if len(parts) < 4 or parts[1] not in ('machine', 'pretest') or not parts[-1].isdigit():
+        raise SystemExit(f'--collect-chunks: {folder}: expected VARIANT[_eq1]_{{machine|pretest}}_MACHINE_SEED')
+    return ('final' if parts[0] in AS_ITSELF else parts[0]), parts[1], '_'.join(parts[2:-1])
+
+
+def _read_chunk(folder: Path, policy: str, runs: dict, open_loop: dict) -> None:
+    """One chunk folder's episodes into ``runs[(policy, variant, decoding, machine, source)] = {seed: success}``."""
+    variant, kind, machine = _chunk(folder)
+    name = 'eval_metrics.json' if kind == 'machine' else 'pretest.json'
+    try:
+        r = json.loads((folder / name).read_text())
+    except (OSError, ValueError) as e:
+        raise SystemExit(f'--collect-chunks: {folder / name}: {e}') from e
+    if kind == 'machine':
+        decoding = 'decoded' if folder.name.startswith('decoded_') else 'as trained'
+        episodes = {'truth': r['closed_loop']['rows']['act']['episodes_detail']}
+        keys = {(decoding, 'truth'): 'truth'}
+    else:
+        episodes = {k: v['episodes_detail'] for k, v in r['closed_loop'].items()}
+        keys = {('decoded' if k.endswith('_adapted') else 'as trained', k.removesuffix('_adapted')): k
+                for k in episodes if k.removesuffix('_adapted') in ('fitted', 'eq1')}
+        if r.get('open_loop', {}).get('fitted'):
+            open_loop[(policy, variant, machine)] = r['open_loop']['fitted']['passes']
+    for (decoding, source), key in keys.items():
+        runs[(policy, variant, decoding, machine, source)].update(
+            {e['seed']: bool(e['success']) for e in episodes[key]})
+
+
+def collect_chunks(specs: list[str]) -> list[dict]:
+    """POLICY=DIR folders of chunks -> the rows of ``collect`` (one per policy x variant x decoding x machine run
+    on the machine), each start counted once, with ``agree``: the starts run on both sides that agree."""
+    runs, open_loop = defaultdict(dict), {}
+    for spec in specs:
+        policy, _, folder = spec.partition('=')
+        if not folder:
+            raise SystemExit(f'--collect-chunks: expected POLICY=DIR, got {spec!r}')
+        for d in sorted(p for p in Path(folder).iterdir() if p.is_dir()):
+            _read_chunk(d, policy, runs, open_loop)
+
+    def count(key):
+        got = runs.get(key)
+        return [sum(got.values()), len(got)] if got else None
+
+    rows = []
+    for key in sorted(k for k in runs if k[4] == 'truth'):
+        policy, variant, decoding, machine, _ = key
+        truth, fitted = runs[key], runs.get(key[:4] + ('fitted',), {})
+        both = sorted(set(truth) & set(fitted))
+        rows.append({'machine': machine, 'variant': f'{policy} {variant}', 'decoding': decoding,
+                     'truth': count(key), 'fitted': count(key[:4] + ('fitted',)),
+                     'eq1': count(key[:4] + ('eq1',)), 'decision': None,
+                     'open_loop': open_loop.get((policy, variant, machine)) if decoding == 'as trained' else None,
+                     'agree': [sum(truth[s] == fitted[s] for s in both), len(both)]})
+    return rows
+
+
 def collect_markdown(rows: list[dict]) -> str:
     from scipy.stats import spearmanr
 
@@ -114,11 +186,17 @@ def collect_markdown(rows: list[dict]) -> str:
 
     lines = ['| machine | policy | decoding | the machine | pretest, fitted model | gap [points] | pretest, Eq. 1 | '
              'gap [points] | open loop (fitted) |', '|' + '---|' * 9]
+    paired = any('agree' in r for r in rows)
+    if paired:
+        lines[0] += ' starts that agree (fitted) |'
+        lines[1] += '---|'
     for r in rows:
         gaps = [f'{100 * (_rate(r[k]) - _rate(r["truth"])):+.0f}' if r[k] else '-' for k in ('fitted', 'eq1')]
         ol = '-' if r['open_loop'] is None else ('pass' if r['open_loop'] else 'fail')
+        agree = r.get('agree') or [0, 0]
         lines.append(f'| {r["machine"]} | {r["variant"]} | {r["decoding"]} | {cell(r["truth"])} | '
-                     f'{cell(r["fitted"])} | {gaps[0]} | {cell(r["eq1"])} | {gaps[1]} | {ol} |')
+                     f'{cell(r["fitted"])} | {gaps[0]} | {cell(r["eq1"])} | {gaps[1]} | {ol} |'
+                     + (f' {agree[0]}/{agree[1]} |' if paired and agree[1] else ' - |' if paired else ''))
     out = ['\n'.join(lines), '']
     for name in ('fitted', 'eq1'):
         have = [r for r in rows if r[name]]
@@ -138,6 +216,8 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument('--collect', nargs='+', metavar='VARIANT=DIR', help='collect campaigns into one table (-o: '
                    'OUT.md and OUT.json) instead of running one')
+    p.add_argument('--collect-chunks', nargs='+', metavar='POLICY=DIR', help='collect chunk folders run by hand '
+                   '(VARIANT[_eq1]_{machine|pretest}_MACHINE_SEED) into one table, as --collect')
     p.add_argument('--policy', nargs='+')
     p.add_argument('--data', nargs='+', help="the policy's demonstrations (adds the open-loop protocol)")
     p.add_argument('--machines', nargs='+', default=['worn', 'new', 'cold', 'heavy_bucket', 'leaky_boom'])
@@ -159,8 +239,8 @@ def main() -> None:
                    'starts: their machine (as trained) and Eq. 1 rows are taken, not run again')
     p.add_argument('-o', '--out', default='runs/pretest_campaign')
     args = p.parse_args()
-    if args.collect:
-        rows = collect(args.collect)
+    if args.collect or args.collect_chunks:
+        rows = collect(args.collect) if args.collect else collect_chunks(args.collect_chunks)
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         Path(args.out + '.json').write_text(json.dumps(rows, indent=1) + '\n')
         Path(args.out + '.md').write_text(collect_markdown(rows))

@@ -189,12 +189,7 @@ def test_episodes_near_a_tolerance_give_the_count_range_and_flag_a_fragile_decis
 
 def test_the_campaign_table_pairs_each_prediction_with_the_machine_and_ranks_them(tmp_path):
     """tools/pretest_campaign.py --collect: a row per machine x variant x decoding, gaps in points, Spearman."""
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location('campaign', Path(__file__).resolve().parents[2]
-                                                  / 'tools/pretest_campaign.py')
-    campaign = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(campaign)
+    campaign = _campaign_module()
     rows = [{'machine': m, 'excitation_s': 120.0, 'machine_success': t, 'fitted_success': f, 'eq1_success': e,
              'machine_adapted_success': ta, 'fitted_adapted_success': fa, 'decision': 'go',
              'open_loop_passes': {'paper_eq1': False, 'fitted': False}, 'steps_s': {'fit': 1.0}}
@@ -220,6 +215,62 @@ def test_the_campaign_table_pairs_each_prediction_with_the_machine_and_ranks_the
     assert campaign.reused([str(tmp_path / 'a')], 'worn', 60.0, 20) == {}
     with pytest.raises(ValueError, match="skip_rows: \\['fitted'\\] not among"):
         PretestConfig(skip_rows=('fitted',))
+
+
+def _campaign_module():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location('campaign', Path(__file__).resolve().parents[2]
+                                                  / 'tools/pretest_campaign.py')
+    campaign = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(campaign)
+    return campaign
+
+
+def test_chunks_run_by_hand_collect_into_the_campaign_table_each_start_once(tmp_path):
+    """--collect-chunks: exact eval / exact pretest chunk folders -> one row per policy x variant x decoding x
+    machine; overlapping chunks count a start once; paired starts compared; a bad folder is named."""
+    campaign = _campaign_module()
+
+    def eps(seeds, ok):
+        return [{'seed': s, 'success': s in ok} for s in seeds]
+
+    def machine(name, seeds, ok):
+        (tmp_path / 'c' / name).mkdir(parents=True)
+        (tmp_path / 'c' / name / 'eval_metrics.json').write_text(json.dumps(
+            {'closed_loop': {'rows': {'act': {'episodes_detail': eps(seeds, ok)}}}}))
+
+    def predicted(name, rows, open_loop=None):
+        (tmp_path / 'c' / name).mkdir(parents=True)
+        (tmp_path / 'c' / name / 'pretest.json').write_text(json.dumps(
+            {'closed_loop': {k: {'episodes_detail': v} for k, v in rows.items()}, 'open_loop': open_loop or {}}))
+
+    machine('final_machine_cold_1000000', range(5), {0, 1})
+    machine('final_machine_cold_1000005', range(5, 10), {5})
+    machine('decoded_machine_cold_1000000', range(5), {0, 1, 2, 3, 4})
+    predicted('decoded_eq1_pretest_cold_1000000', {'fitted': eps(range(5), {0}), 'eq1': eps(range(5), set(range(5))),
+                                                   'fitted_adapted': eps(range(5), {0, 1, 2, 3})},
+              {'fitted': {'passes': False}})
+    predicted('final_pretest_cold_1000000', {'fitted': eps(range(3), {0})})  # the same starts again: once
+    machine('single_machine_heavy_bucket_1000000', range(4), {0, 1, 2, 3})
+    rows = campaign.collect_chunks([f'p={tmp_path / "c"}'])
+    got = {(r['machine'], r['variant'], r['decoding']): r for r in rows}
+    assert set(got) == {('cold', 'p final', 'as trained'), ('cold', 'p final', 'decoded'),
+                        ('heavy_bucket', 'p single', 'as trained')}
+    trained = got[('cold', 'p final', 'as trained')]
+    assert trained['truth'] == [3, 10] and trained['fitted'] == [1, 5] and trained['eq1'] == [5, 5]
+    assert trained['agree'] == [4, 5] and trained['open_loop'] is False  # start 1 succeeds on the machine only
+    decoded = got[('cold', 'p final', 'decoded')]
+    assert decoded['truth'] == [5, 5] and decoded['fitted'] == [4, 5] and decoded['eq1'] is None
+    assert decoded['agree'] == [4, 5] and decoded['open_loop'] is None
+    assert got[('heavy_bucket', 'p single', 'as trained')]['fitted'] is None
+    text = campaign.collect_markdown(rows)
+    assert '| cold | p final | as trained | 3/10 (30 %) | 1/5 (20 %) | -10 | 5/5 (100 %) | +70 | fail | 4/5 |' in text
+    (tmp_path / 'c' / 'stray').mkdir()
+    with pytest.raises(SystemExit, match='stray: expected VARIANT'):
+        campaign.collect_chunks([f'p={tmp_path / "c"}'])
+    with pytest.raises(SystemExit, match='POLICY=DIR'):
+        campaign.collect_chunks([str(tmp_path / 'c')])
 
 
 def test_a_joint_target_policy_gets_one_open_loop_row_without_a_valve_model(setup, tmp_path):
