@@ -19,7 +19,16 @@ from exact.policy.config import PolicyConfig
 from exact.policy.eval.protocols import ClosedLoop, ClosedLoopConfig, ClosedLoopEpisode
 from exact.policy.model.act import build_act
 from exact.policy.normalize import Normalizer
-from exact.policy.pretest.pretest import MODES, PretestConfig, decide, failure_mode, format_result, pretest
+from exact.policy.pretest.pretest import (
+    MODES,
+    NEAR_TOLERANCE_EXCITATION_S,
+    PretestConfig,
+    decide,
+    excitation_advice,
+    failure_mode,
+    format_result,
+    pretest,
+)
 from exact.workbench import ExcitationConfig, excite
 
 torch.set_num_threads(1)
@@ -82,6 +91,21 @@ def test_pretest_fits_the_machine_runs_every_row_and_reports(setup):
     assert near == {**r['closed_loop']['fitted']['near_tolerance'], 'decisions': near['decisions']}
     assert r['verdict']['fragile'] == (len(near['decisions']) > 1)
     assert ('NEAR THE TOLERANCE' in text) == (near['episodes'] > 0) == ('Near the tolerance' in page)
+    # 30 s of excitation: an episode near a tolerance asks for more, in the text and on the page
+    assert ('MORE EXCITATION' in text) == (near['episodes'] > 0) == ('More excitation' in page)
+
+
+def test_more_excitation_is_asked_only_for_episodes_near_a_tolerance_on_a_short_excitation():
+    def result(near_episodes: int, seconds: float) -> dict:
+        near = {'band': 0.1, 'episodes': near_episodes, 'successes': 0, 'failures': near_episodes,
+                'count_range': [0, near_episodes], 'decisions': ['no-go']}
+        return {'verdict': {'near_tolerance': near}, 'excitation_s': seconds}
+
+    advice = excitation_advice(result(2, 120.0))
+    assert f'{NEAR_TOLERANCE_EXCITATION_S:.0f} s' in advice and 'had 120 s' in advice
+    assert excitation_advice(result(2, NEAR_TOLERANCE_EXCITATION_S)) == ''
+    assert excitation_advice(result(0, 120.0)) == ''
+    assert excitation_advice(result(2, float('nan'))) == ''  # seconds unknown: no advice on a number not measured
 
 
 def test_skipped_rows_are_not_run(setup):

@@ -78,6 +78,11 @@ STANDARD_SPEC = 'linear+delay+lag+dead_zone+saturation+asymmetry+flow_sharing'
 #: A round must cut the mean held-out free-run error by this fraction to be kept.
 MIN_GAIN = 0.01
 RESULT_FILE = 'pretest.json'
+#: Excitation that predicts a policy whose episodes end near a tolerance: on a dig_dump policy ending 0.1-0.2 m^3
+#: from the criterion, 120 s fitted the boom's dead zone 0.0009 narrow and predicted 0.10-0.15 m^3 more soil on
+#: every start (5/15 for the machine's 1/15); 300 s predicted every start within 0.013 m^3 (docs/pretest.md,
+#: campaign 11).
+NEAR_TOLERANCE_EXCITATION_S = 300.0
 #: Closed-loop rows ``PretestConfig.skip_rows`` may leave out (the prediction, 'fitted', always runs).
 SKIPPABLE = ('fitted_adapted', 'eq1', 'machine', 'machine_adapted')
 #: Failure modes (``failure_mode``) and what each means.
@@ -496,6 +501,16 @@ def fragility_text(v: dict[str, Any]) -> str:
     return text + (f', so the decision could be {" or ".join(near["decisions"])}' if v.get('fragile') else '')
 
 
+def excitation_advice(result: dict[str, Any]) -> str:
+    """What to record when episodes ended near a tolerance on a short excitation (empty otherwise)."""
+    near, seconds = result['verdict'].get('near_tolerance'), result.get('excitation_s', math.nan)
+    if not near or not near['episodes'] or not seconds < NEAR_TOLERANCE_EXCITATION_S:
+        return ''
+    return (f'these episodes hinge on the model\'s smallest errors (a dead-zone edge, a top speed): record at least '
+            f'{NEAR_TOLERANCE_EXCITATION_S:.0f} s of excitation on the machine (this fit had {seconds:.0f} s) and '
+            f'run the pretest again')
+
+
 def format_result(result: dict[str, Any]) -> str:
     """The result as text (what ``exact pretest`` prints)."""
     v = result['verdict']
@@ -518,6 +533,8 @@ def format_result(result: dict[str, Any]) -> str:
                  + (f'; {v["recommendation"]}' if 'recommendation' in v else ''))
     if fragility_text(v):
         lines.append('NEAR THE TOLERANCE: ' + fragility_text(v))
+    if excitation_advice(result):
+        lines.append('MORE EXCITATION: ' + excitation_advice(result))
     lines.append(f'wrote {result["files"].get("report", "")} and {result["files"]["result"]}')
     return '\n'.join(lines)
 
@@ -528,7 +545,7 @@ def excitation_seconds(summary: dict[str, Any]) -> float:
     return float(n) * float(summary.get('dt', 0.1)) if n else math.nan
 
 
-__all__ = ['AUTO', 'EQ1_SPEC', 'FORMAT', 'MODES', 'STANDARD_SPEC', 'PretestConfig', 'Timings', 'closed_loop_rows',
-           'decide', 'excitation_seconds', 'failure_mode', 'fit_machine', 'format_result', 'fragility',
-           'fragility_text', 'heldout_rmse',
-           'load_measurements', 'open_loop', 'pretest', 'run_closed_loop']
+__all__ = ['AUTO', 'EQ1_SPEC', 'FORMAT', 'MODES', 'NEAR_TOLERANCE_EXCITATION_S', 'STANDARD_SPEC', 'PretestConfig',
+           'Timings', 'closed_loop_rows', 'decide', 'excitation_advice', 'excitation_seconds', 'failure_mode',
+           'fit_machine', 'format_result', 'fragility', 'fragility_text', 'heldout_rmse', 'load_measurements',
+           'open_loop', 'pretest', 'run_closed_loop']
