@@ -254,7 +254,7 @@ def test_several_checkpoints_are_evaluated_as_one_averaged_policy(bags, checkpoi
     # the mean of two identical members is that member: the same actions, hence the same offline numbers. Not to the
     # last bit: two forward passes of one model may differ in the last float32 bits (a clean-clone CI beside two
     # other processes measured 0.92647 against 0.92634), and the offline protocol integrates its own actions, so
-    # such a difference grows; an average that weighed or dropped a member would move the L1 by far more
+    # such a difference grows; an average that summed its members instead would move the L1 by far more
     assert twice['offline']['act']['action_l1_normalised'] == pytest.approx(
         single['offline']['act']['action_l1_normalised'], rel=2e-3)
     assert twice['checkpoints'] == [str(act), str(act)] and twice['rows'][0]['label'] == 'ACT (average of 2)'
