@@ -80,8 +80,8 @@ MIN_GAIN = 0.01
 RESULT_FILE = 'pretest.json'
 #: Excitation that predicts a policy whose episodes end near a tolerance: on a dig_dump policy ending 0.1-0.2 m^3
 #: from the criterion, 120 s fitted the boom's dead zone 0.0009 narrow and predicted 0.10-0.15 m^3 more soil on
-#: every start (5/15 for the machine's 1/15); 300 s predicted every start within 0.013 m^3 (docs/pretest.md,
-#: campaign 11).
+#: every start (5/15 for the machine's 1/15); 300 s predicted every start within 0.025 m^3 (0/15; on the home
+#: plant 15/20 for 13/20 where 120 s said 16/20; docs/pretest.md, campaign 11).
 NEAR_TOLERANCE_EXCITATION_S = 300.0
 #: Closed-loop rows ``PretestConfig.skip_rows`` may leave out (the prediction, 'fitted', always runs).
 SKIPPABLE = ('fitted_adapted', 'eq1', 'machine', 'machine_adapted')
