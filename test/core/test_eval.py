@@ -267,7 +267,7 @@ def test_several_checkpoints_are_evaluated_as_one_averaged_policy(bags, checkpoi
     out = capsys.readouterr()
     mixed = json.loads(out.out)
     assert rc == 0 and mixed['held_out_episode'] == 'episode_001' and mixed['held_out_seen_in_training']
-    assert 'member averaged with it' in out.err
+    assert 'used for TRAINING' in out.err and 'other.pt (by name' in out.err
     assert mixed['offline']['act']['action_l1_normalised'] != pytest.approx(
         single['offline']['act']['action_l1_normalised'], rel=1e-6)
     assert sorted(mixed['train_episodes']) == ['episode_000', 'episode_001']
@@ -276,6 +276,43 @@ def test_several_checkpoints_are_evaluated_as_one_averaged_policy(bags, checkpoi
     wide = make_checkpoint(tmp_path / 'wide.pt', tiny_config(chunk_size=4), normalizer)
     with pytest.raises(EvalError, match=r'wide\.pt: cannot be averaged with .*chunk_size 4 \(first: 6\)'):
         evaluate([act, wide], bags, episodes=0, report=False)
+
+
+def test_a_training_episode_is_told_from_a_fresh_bag_of_the_same_name_by_its_content(bags, normalizer, tmp_path,
+                                                                                   capsys):
+    import shutil
+
+    from exact.policy.checkpoint import load_checkpoint
+    from exact.policy.eval.evaluate import seen_in_training
+
+    digests = {n: bagio.bag_digest(bags / n) for n in ('episode_000', 'episode_001')}
+    assert digests['episode_000'] != digests['episode_001']
+    new = load_checkpoint(make_checkpoint(tmp_path / 'new.pt', tiny_config(), normalizer, train_episodes=['episode_000'],
+                                          val_episode='episode_001', train_episode_digests={'episode_000':
+                                                                                            digests['episode_000']}))
+    old = load_checkpoint(make_checkpoint(tmp_path / 'old.pt', tiny_config(), normalizer,
+                                          train_episodes=['episode_000'], val_episode='episode_001'))
+    fresh = tmp_path / 'fresh' / 'episode_000'  # a new recording that only shares the training episode's name
+    shutil.copytree(bags / 'episode_001', fresh)
+    copy = tmp_path / 'copy' / 'renamed'  # the training episode under another name
+    shutil.copytree(bags / 'episode_000', copy)
+    assert bagio.bag_digest(copy) == digests['episode_000'] and bagio.bag_digest(fresh) == digests['episode_001']
+    capsys.readouterr()
+    assert seen_in_training(bags / 'episode_000', [new]) and 'same content' in capsys.readouterr().err
+    assert not seen_in_training(fresh, [new]) and 'not its content' in capsys.readouterr().err
+    assert seen_in_training(copy, [new]) and 'used for TRAINING' in capsys.readouterr().err
+    assert not seen_in_training(bags / 'episode_001', [new]) and capsys.readouterr().err == ''
+    # a checkpoint from before the digests: by name, and said so
+    assert seen_in_training(fresh, [old]) and 'by name' in capsys.readouterr().err
+    assert not seen_in_training(copy, [old])
+    # one member with digests that says 'not this content' does not clear a member that trained on the name
+    assert seen_in_training(fresh, [new, old])
+    with pytest.raises(bagio.BagError, match='no metadata.yaml'):
+        bagio.bag_digest(tmp_path)
+    for f in copy.glob('*.mcap'):
+        f.unlink()
+    with pytest.raises(bagio.BagError, match='no storage file'):
+        bagio.bag_digest(copy)
 
 
 def test_baselines_keep_plain_act_next_to_a_config_that_executes_otherwise(bags, normalizer, tmp_path):

@@ -16,6 +16,7 @@ from test_train_dataset import SRC_H, SRC_W, frame, tiny_config, write_bags
 
 from exact import cli
 from exact.constants import VALVE_MAX, VALVE_MIN
+from exact.data import bagio
 from exact.policy.checkpoint import CheckpointError, load_checkpoint
 from exact.policy.config import load_policy_config, save_policy_config
 from exact.policy.inference import PolicyRunner
@@ -51,7 +52,7 @@ def reach_run(bags, config_file, tmp_path_factory):
     return out
 
 
-def test_short_run_writes_every_file_and_the_loss_falls(reach_run):
+def test_short_run_writes_every_file_and_the_loss_falls(reach_run, bags):
     for name in ('checkpoint.pt', 'best.pt', 'loss_curve.png', 'metrics.json', 'config.yaml'):
         assert (reach_run / name).stat().st_size > 0, name
     metrics = json.loads((reach_run / 'metrics.json').read_text())
@@ -66,6 +67,9 @@ def test_short_run_writes_every_file_and_the_loss_falls(reach_run):
     assert used.image_streams == ('camera',) and used.training_steps == STEPS
     ckpt = load_checkpoint(reach_run / 'checkpoint.pt')
     assert ckpt.step == STEPS and ckpt.optimizer_state is not None and ckpt.extra['task'] == 'reach'
+    # each episode's content digest, by which exact eval tells a training episode from a fresh bag of its name
+    assert ckpt.extra['train_episode_digests'] == {n: bagio.bag_digest(bags / n) for n in metrics['train_episodes']}
+    assert ckpt.extra['val_episode_digest'] == bagio.bag_digest(bags / 'episode_002')
     assert ckpt.extra['val_history']['step'] == [10, 20, 30, 40] and len(ckpt.extra['history']['loss']) == STEPS
     best = load_checkpoint(reach_run / 'best.pt')
     assert best.step == metrics['best_step'] and best.extra['task'] == 'reach'

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import hashlib
 import shutil
 from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
@@ -340,6 +341,25 @@ def bag_paths(paths: str | Path | Iterable[str | Path]) -> list[Path]:
         else:
             raise BagError(p, 'is not a bag directory (expected a folder with metadata.yaml and an .mcap file)')
     return out
+
+
+def bag_digest(path: str | Path) -> str:
+    """The identity of a recording: SHA-256 (hex, first 16 digits) of the bag's storage files (suffix and bytes, in
+    name order; not ``metadata.yaml``). Two bags of one name but other content differ here; a copy or a rename does
+    not. BagError where there is no storage file."""
+    path = Path(path)
+    if not (path / 'metadata.yaml').is_file():
+        raise BagError(path, 'is not a bag to fingerprint (no metadata.yaml)')
+    files = sorted(f for f in path.iterdir() if f.is_file() and f.name != 'metadata.yaml')
+    if not files:
+        raise BagError(path, 'no storage file to fingerprint (expected a bag folder with an .mcap file)')
+    h = hashlib.sha256()
+    for f in files:
+        h.update(f.suffix.encode() + b'\0')
+        with f.open('rb') as fh:
+            for block in iter(lambda: fh.read(1 << 20), b''):
+                h.update(block)
+    return h.hexdigest()[:16]
 
 
 def open_reader(path: Path) -> Reader:

@@ -628,13 +628,35 @@ def _held_out(bags: list[Path], ckpt: Checkpoint, episode: str | None,
         held, train = bags[0], []
     else:
         train, held = split_episodes(bags, episode)
-    seen = held.name in trained
-    if seen:
-        who = f'{ckpt.path} or a member averaged with it' if members else str(ckpt.path)
-        _note(f'{held.name}: this episode was used for TRAINING {who}; the offline numbers are not a test')
+    seen = seen_in_training(held, [ckpt, *members])
     if trained:
         train = [b for b in bags if b.name in trained]
     return held, train, seen
+
+
+def seen_in_training(bag: Path, ckpts: Sequence[Checkpoint]) -> bool:
+    """Whether ``bag`` was a training episode of any of ``ckpts`` (a checkpoint and the members averaged with it),
+    said on stderr either way it matters. A checkpoint that records its episodes' content digests
+    (``train_episode_digests``) is matched by content, so a renamed copy is caught and a fresh bag that only shares
+    a training episode's name is not; one from before the digests is matched by name."""
+    digests = {d: c for c in ckpts for d in (c.extra.get('train_episode_digests') or {}).values()}
+    by_name = [c for c in ckpts if bag.name in (c.extra.get('train_episodes') or [])]
+    if not digests and not by_name:
+        return False
+    digest = bagio.bag_digest(bag) if any(c.extra.get('train_episode_digests') for c in ckpts) else None
+    if digest in digests:
+        _note(f'{bag.name}: this episode was used for TRAINING {digests[digest].path} (same content, digest '
+              f'{digest}); the offline numbers are not a test')
+        return True
+    old = [c for c in by_name if not c.extra.get('train_episode_digests')]
+    if old:
+        _note(f'{bag.name}: this episode was used for TRAINING {old[0].path} (by name: that checkpoint records no '
+              'episode digests, so a fresh bag of the same name is flagged too); the offline numbers are not a test')
+        return True
+    if by_name:
+        _note(f'{bag.name}: shares its name with a training episode of {by_name[0].path} but not its content '
+              f'(digest {digest}): evaluated as unseen')
+    return False
 
 
 def _valve_model(spec: str | Path | None) -> tuple[Any, str]:

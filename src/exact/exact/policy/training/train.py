@@ -54,6 +54,7 @@ from torch.utils.data.distributed import DistributedSampler
 from tqdm import tqdm
 
 from exact.config import ConfigError
+from exact.data import bagio
 from exact.jsonutil import json_safe
 from exact.policy.checkpoint import Checkpoint, CheckpointError, load_checkpoint, save_checkpoint, source_revision
 from exact.policy.config import PolicyConfig, load_policy_config, save_policy_config
@@ -168,6 +169,16 @@ class RunFiles:
                         extra={**self.info, **history.extra()}, revision=self.revision)
 
 
+def episode_record(data: TrainData) -> dict[str, Any]:
+    """What a checkpoint records of its episodes: the names (the split a resumed run checks) and each bag's
+    content digest (``bagio.bag_digest``), by which ``exact eval`` tells a training episode from a fresh bag that
+    happens to share its name."""
+    train, val = data.train_set, data.val_set
+    return {'train_episodes': train.names, 'val_episode': val.names[0],
+            'train_episode_digests': {e.name: bagio.bag_digest(e.path) for e in train.episodes},
+            'val_episode_digest': bagio.bag_digest(val.episodes[0].path)}
+
+
 @dataclasses.dataclass
 class LoopResult:
     """What the optimisation loop measured."""
@@ -245,8 +256,7 @@ def train(config: PolicyConfig | str | Path | None, task: str, data: str | Path 
         parts = build_model(plan.cfg, ckpt, device, dist_info)
         history = History.from_checkpoint(ckpt)
         del ckpt  # the weights and optimiser state live in the model and the optimiser now
-        files = RunFiles(out_dir, {'task': task, 'train_episodes': train_data.train_set.names,
-                                   'val_episode': train_data.val_set.names[0], 'seed': plan.cfg.seed,
+        files = RunFiles(out_dir, {'task': task, **episode_record(train_data), 'seed': plan.cfg.seed,
                                    'world_size': dist_info.world},
                          source_revision() if dist_info.main else 'unknown')
         if dist_info.main:
