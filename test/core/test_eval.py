@@ -288,8 +288,9 @@ def test_a_training_episode_is_told_from_a_fresh_bag_of_the_same_name_by_its_con
     digests = {n: bagio.bag_digest(bags / n) for n in ('episode_000', 'episode_001')}
     assert digests['episode_000'] != digests['episode_001']
     recorded = {'episode_000': digests['episode_000']}
-    new = load_checkpoint(make_checkpoint(tmp_path / 'new.pt', tiny_config(), normalizer, train_episodes=['episode_000'],
-                                          val_episode='episode_001', train_episode_digests=recorded))
+    new = load_checkpoint(make_checkpoint(tmp_path / 'new.pt', tiny_config(), normalizer,
+                                          train_episodes=['episode_000'], val_episode='episode_001',
+                                          train_episode_digests=recorded))
     old = load_checkpoint(make_checkpoint(tmp_path / 'old.pt', tiny_config(), normalizer,
                                           train_episodes=['episode_000'], val_episode='episode_001'))
     fresh = tmp_path / 'fresh' / 'episode_000'  # a new recording that only shares the training episode's name
