@@ -28,8 +28,11 @@ from exact.policy.pretest.pretest import (
     failure_mode,
     format_result,
     pretest,
+    spread_text,
+    spread_verdict,
 )
-from exact.workbench import ExcitationConfig, excite
+from exact.workbench import ExcitationConfig, excite, fit_model
+from exact.workbench.data import LoadOptions, load_dataset
 
 torch.set_num_threads(1)
 SMALL = dict(image_height=32, image_width=48, chunk_size=5, hidden_dim=32, num_heads=4, ff_dim=64, encoder_layers=1,
@@ -106,6 +109,50 @@ def test_more_excitation_is_asked_only_for_episodes_near_a_tolerance_on_a_short_
     assert excitation_advice(result(2, NEAR_TOLERANCE_EXCITATION_S)) == ''
     assert excitation_advice(result(0, 120.0)) == ''
     assert excitation_advice(result(2, float('nan'))) == ''  # seconds unknown: no advice on a number not measured
+
+
+def test_the_jackknife_models_carry_the_fits_uncertainty_into_the_prediction(setup, tmp_path):
+    spec = 'linear+dead_zone'
+    cfg = PretestConfig(model=spec, episodes=1, max_steps=5, eq1=False, threads=1, spread=True, holdout=0.0)
+    r = pretest(setup / 'run', [setup / 'sysid'], tmp_path / 'spread', cfg)
+    assert list(r['closed_loop']) == ['fitted', 'spread_0', 'spread_1']
+    ms = r['verdict']['model_spread']
+    bags = sorted(p.name for p in (setup / 'sysid').iterdir() if (p / 'metadata.yaml').is_file())
+    assert ms['models'] == 2 and ms['without'] == bags
+    assert ms['counts'] == [r['closed_loop'][k]['successes'] for k in ('fitted', 'spread_0', 'spread_1')]
+    assert ms['fragile'] == (len(ms['decisions']) > 1) and 'MODEL UNCERTAINTY' in format_result(r)
+    assert 'Model uncertainty' in Path(r['files']['report']).read_text()
+    full = load_model(r['fitted_model'])
+    names = full.param_names()
+    jk = np.array([load_model(m['file']).get_params(names) for m in r['spread_models']])
+    lo, hi = full.param_bounds(names)
+    free = np.all((jk > lo) & (jk < hi), axis=0)  # 15 s episodes alone: a dead zone may be clipped onto 0
+    assert free.sum() >= 8 and np.all(jk >= lo) and np.all(jk <= hi)
+    # the jackknife models average to the fitted one, and (two episodes: each refit is the fit of the other one
+    # alone) they differ by what the two episodes' own fits differ by: each refit left its episode out
+    assert np.allclose(np.mean(jk, axis=0)[free], full.get_params(names)[free], rtol=1e-9, atol=1e-15)
+    alone = np.array([fit_model(spec, load_dataset(setup / 'sysid' / b, LoadOptions(holdout=0.0))).model.get_params(
+        names) for b in bags])
+    assert np.allclose((jk[0] - jk[1])[free], (alone[1] - alone[0])[free], rtol=1e-6, atol=1e-12)
+    assert np.all(np.abs(jk[0] - jk[1])[free] > 1e-6 * np.abs(full.get_params(names))[free])
+    # the default hold-out leaves one fit episode of two: no jackknife, said before any closed loop runs
+    with pytest.raises(ValueError, match='spread: the jackknife needs at least 2 fit episodes'):
+        pretest(setup / 'run', [setup / 'sysid'], tmp_path / 'one', PretestConfig(model=spec, spread=True))
+
+
+def test_the_spread_verdict_flags_decisions_the_models_disagree_on():
+    closed = {'fitted': {'successes': 16, 'episodes': 20}, 'spread_0': {'successes': 20},
+              'spread_1': {'successes': 5}}
+    spread = [{'without': 'a', 'deviation': {}}, {'without': 'b', 'deviation': {}}]
+    v = spread_verdict(closed, spread, 0.7)
+    assert v['counts'] == [16, 20, 5] and v['count_range'] == [5, 20] and v['fragile']
+    assert v['decisions'] == ['go', 'no-go', 'undecided']
+    text = spread_text({'episodes': 20, 'model_spread': v})
+    assert '20, 5 of 20 (fitted: 16), range 5-20' in text and 'could be go or no-go or undecided' in text
+    firm = spread_verdict({**closed, 'spread_1': {'successes': 19}, 'fitted': {'successes': 20, 'episodes': 20}},
+                          spread, 0.5)
+    assert not firm['fragile'] and 'every one go' in spread_text({'episodes': 20, 'model_spread': firm})
+    assert spread_verdict(closed, [], 0.7) == {} and spread_text({'episodes': 20}) == ''
 
 
 def test_skipped_rows_are_not_run(setup):

@@ -41,6 +41,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         'for the fitted model (act_policy -p machine_model:=fitted.yaml)')
     parser.add_argument('--training-plant', default='realistic', help='plant the demonstrations were recorded on, '
                         'the reference of --adapt (default realistic)')
+    parser.add_argument('--spread', action='store_true', help="also run the policy on the fitted model's "
+                        'jackknife models (refit without each fit episode): how far the parameter uncertainty moves '
+                        'the predicted count (one more closed-loop row per fit episode)')
     parser.add_argument('--no-eq1', action='store_true', help='skip the comparison row on Eq. 1 fitted to the bags')
     parser.add_argument('--data', nargs='+', metavar='DIR', help="the policy's demonstration bags: adds the paper's "
                             'open-loop protocol on the held-out one (Eq. 1 and the fitted model)')
@@ -81,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
                                holdout=args.holdout, max_steps=args.max_steps, still_s=args.still_s,
                                render_resolution=args.render_resolution, backend=args.backend,
                                threads=args.threads, device=args.device, execution=args.execution,
-                               candidates=tuple(args.candidate))
+                               candidates=tuple(args.candidate), spread=args.spread)
         result = pretest(args.policy, args.bags, args.out, config, data=args.data, task=args.task,
                          progress=not args.no_progress)
     except (BagError, CheckpointError, ConfigError, FileNotFoundError, ValueError) as exc:

@@ -19,18 +19,25 @@ Stages, each timed (``steps_s`` in the result):
    noisy positions on the machine, and that noise dithers commands out of the dead zones (without it the worn
    stand-in's dig_dump_return ended 0.01 m further from the return pose, 2/5 successes against the machine's 4/5).
    Written as ``fitted.yaml`` (and ``eq1.yaml``, Eq. 1 fitted to the same bags: the paper's model of the machine).
+   With ``spread`` also the model's uncertainty (``jackknife_models``): the fitted structure refitted without each
+   fit episode in turn, each refit's deviation from their mean scaled by sqrt(n - 1) and added to the fitted
+   parameters (n models whose spread is the jackknife estimate of the fitted parameters' standard error), written
+   as ``spread_I.yaml``.
 4. ``closed_loop_*``: the policy in the virtual excavator from ``episodes`` start states (the seeds ``exact eval``
    uses, 1_000_000 + i) on ``fitted`` (the prediction), on ``eq1`` (for comparison: what a pretest on the paper's
    linear model would predict), with ``adapt`` also ``fitted_adapted`` (valve commands decoded for the fitted model,
-   ``exact.policy.decoding``, as ``act_policy -p machine_model:=fitted.yaml`` would run), and with ``truth`` (a
-   plant; validation only, a real pretest has no such thing) the machine itself, as it is and adapted.
+   ``exact.policy.decoding``, as ``act_policy -p machine_model:=fitted.yaml`` would run), with ``spread`` on each
+   jackknife model (``spread_I``), and with ``truth`` (a plant; validation only, a real pretest has no such thing)
+   the machine itself, as it is and adapted.
 5. ``open_loop`` (with ``data``, the policy's demonstration bags): the paper's protocol on the held-out
    demonstration, joints integrated by the published Eq. 1 and by the fitted model (``exact.policy.eval.protocols``);
    a joint-target policy's targets are followed as given (no valve model enters): one row, ``targets``.
 
 Prediction: successes / episodes by the task's criterion with the 95 % Wilson interval; the failure modes of the
 others (``failure_mode``); the decision ``go`` when the interval's lower end is at least ``threshold``, ``no-go``
-when its upper end is below it, else ``undecided`` (more episodes would decide; not a go).
+when its upper end is below it, else ``undecided`` (more episodes would decide; not a go). The interval is the
+episodes' (binomial) only; ``spread`` adds the model's: the count on each jackknife model, their range and the
+decisions it allows (``verdict.model_spread``; ``fragile`` when they differ).
 """
 
 from __future__ import annotations
@@ -85,6 +92,8 @@ RESULT_FILE = 'pretest.json'
 NEAR_TOLERANCE_EXCITATION_S = 300.0
 #: Closed-loop rows ``PretestConfig.skip_rows`` may leave out (the prediction, 'fitted', always runs).
 SKIPPABLE = ('fitted_adapted', 'eq1', 'machine', 'machine_adapted')
+#: Name prefix of the closed-loop rows on the jackknife models (``spread_0``, ``spread_1``, ...).
+SPREAD_ROW = 'spread'
 #: Failure modes (``failure_mode``) and what each means.
 MODES: dict[str, str] = {
     'success': 'met the task criterion',
@@ -120,6 +129,8 @@ class PretestConfig:
             checkpoint's own.
         candidates: Extra effects the ``AUTO`` rounds' diagnosis tries besides the library's (spec terms of user
             effects, 'my_effects.py:Stiction', as ``exact model diagnose --candidate``).
+        spread: Also run the jackknife models (``jackknife_models``): the prediction's spread from the model's
+            parameter uncertainty (one more closed-loop row per fit episode).
     """
 
     model: str = AUTO
@@ -143,6 +154,7 @@ class PretestConfig:
     skip_rows: tuple[str, ...] = ()
     execution: str | None = None
     candidates: tuple[str, ...] = ()
+    spread: bool = False
 
     def __post_init__(self) -> None:
         if self.execution is not None:
@@ -261,6 +273,73 @@ def fit_machine(ds: Any, spec: str, rounds: int, out: Path, progress: bool = Fal
     return out / 'fitted.yaml', history
 
 
+def final_spec(history: list[dict]) -> str:
+    """The spec of the model ``fit_machine`` wrote as ``fitted.yaml`` (its last kept fit)."""
+    return next(h['spec'] for h in reversed(history) if h['kept'])
+
+
+def jackknife_models(ds: Any, spec: str, fitted: Path, out: Path, progress: bool = False) -> list[dict[str, Any]]:
+    """The fitted model's parameter uncertainty as models (module docstring, stage 3): ``spec`` refitted on the
+    fit episodes less one, for each; refit i's deviation from the refits' mean, times sqrt(n - 1), added to the
+    fitted parameters (clipped into their bounds) -> ``out/spread_I.yaml``. The n models average to the fitted one
+    and their spread is the jackknife standard error: a policy whose count moves between them depends on a
+    parameter the measurements do not pin down. -> [{file, without (the episode left out), deviation (the
+    parameters moved most, relative)}]; ValueError when fewer than 2 episodes are fitted."""
+    from exact.hydraulics import load_model
+    from exact.workbench import fit_model
+
+    episodes = [b for b in ds.sources if any(s.source == b and not s.heldout for s in ds.segments)]
+    if len(episodes) < 2:
+        raise ValueError(f'spread: the jackknife needs at least 2 fit episodes, these bags give {len(episodes)} '
+                         '(record more episodes, or lower --holdout)')
+    full = load_model(fitted)
+    names = full.param_names()
+    theta, (lo, hi) = full.get_params(names), full.param_bounds(names)
+    refits = []
+    for bag in tqdm(episodes, desc='fit (jackknife)', unit='refit', disable=not progress, dynamic_ncols=True):
+        less = dataclasses.replace(ds, segments=[dataclasses.replace(s, heldout=True) if s.source == bag else s
+                                                 for s in ds.segments])
+        refits.append(fit_model(spec, less).model.get_params(names))
+    dev = math.sqrt(len(refits) - 1) * (np.array(refits) - np.mean(refits, axis=0))
+    models = []
+    for i, (bag, d) in enumerate(zip(episodes, dev)):
+        m = full.copy()
+        m.set_params(np.clip(theta + d, lo, hi), names)
+        save_model(m, out / f'{SPREAD_ROW}_{i}.yaml')
+        rel = np.abs(d) / np.maximum(np.abs(theta), 1e-12)
+        top = np.argsort(-rel)[:3]
+        models.append({'file': str(out / f'{SPREAD_ROW}_{i}.yaml'), 'without': bag.name,
+                       'deviation': {names[k]: float(d[k] / theta[k]) if theta[k] else float(d[k]) for k in top}})
+    return models
+
+
+def spread_verdict(closed: dict[str, dict], spread: Sequence[dict], threshold: float) -> dict[str, Any]:
+    """The predicted count on the fitted model and on each jackknife model, their range and the decisions they
+    give (``fragile`` when those differ); empty without jackknife models."""
+    rows = [f'{SPREAD_ROW}_{i}' for i in range(len(spread))]
+    if not rows or any(r not in closed for r in rows):
+        return {}
+    n = closed['fitted']['episodes']
+    counts = [closed['fitted']['successes'], *(closed[r]['successes'] for r in rows)]
+    decisions = sorted({decide(k, n, threshold)['decision'] for k in counts})
+    return {'models': len(rows), 'without': [m['without'] for m in spread], 'counts': counts,
+            'count_range': [min(counts), max(counts)], 'decisions': decisions, 'fragile': len(decisions) > 1,
+            'deviation': [m['deviation'] for m in spread]}
+
+
+def spread_text(v: dict[str, Any]) -> str:
+    """One sentence on ``spread_verdict`` (empty without it)."""
+    ms = v.get('model_spread')
+    if not ms:
+        return ''
+    lo, hi = ms['count_range']
+    counts = ', '.join(str(k) for k in ms['counts'][1:])
+    text = (f'on the {ms["models"]} jackknife models (the fit repeated without each fit episode) the count is '
+            f'{counts} of {v["episodes"]} (fitted: {ms["counts"][0]}), range {lo}-{hi}')
+    return text + (f': the decision could be {" or ".join(ms["decisions"])}' if ms['fragile']
+                   else f': every one {ms["decisions"][0]}')
+
+
 # ----------------------------------------------------------------------------------------------------------
 # closed loop
 
@@ -309,8 +388,9 @@ def row_execution(config: PretestConfig) -> Execution:
     return parse_execution(config.execution) if config.execution else Execution('config')
 
 
-def closed_loop_rows(policy: Any, fitted: Path, eq1: Path | None, config: PretestConfig) -> list[tuple[Row, str]]:
-    """(row, plant) pairs of stage 4, in report order."""
+def closed_loop_rows(policy: Any, fitted: Path, eq1: Path | None, config: PretestConfig,
+                     spread: Sequence[dict] = ()) -> list[tuple[Row, str]]:
+    """(row, plant) pairs of stage 4, in report order (``spread``: the jackknife models)."""
     ckpt = policy.checkpoint
     decoding = None
     if config.adapt:
@@ -325,6 +405,8 @@ def closed_loop_rows(policy: Any, fitted: Path, eq1: Path | None, config: Pretes
     rows = [(row('fitted', 'fitted model (the prediction)'), str(fitted))]
     if decoding is not None:
         rows.append((row('fitted_adapted', 'fitted model, decoded for it', decoding), str(fitted)))
+    for i, m in enumerate(spread):
+        rows.append((row(f'{SPREAD_ROW}_{i}', f'jackknife model {i + 1} (refit without {m["without"]})'), m['file']))
     if eq1 is not None:
         rows.append((row('eq1', 'Eq. 1 fitted (the paper\'s model)'), str(eq1)))
     if config.truth:
@@ -407,6 +489,10 @@ def pretest(policy_source: str | Path | Sequence[str | Path], bags: Sequence[str
         ds = load_measurements(bags, config.signals, config.holdout)
     with timings('fit'):
         fitted, history = fit_machine(ds, config.model, config.rounds, out, progress, config.candidates)
+    spread: list[dict] = []
+    if config.spread:
+        with timings('fit_spread'):
+            spread = jackknife_models(ds, final_spec(history), fitted, out, progress)
     eq1 = None
     if config.eq1:
         with timings('fit_eq1'):
@@ -418,9 +504,12 @@ def pretest(policy_source: str | Path | Sequence[str | Path], bags: Sequence[str
     cfg = policy.checkpoint.config
     resolution = config.render_resolution or (held.recorded_size if held is not None
                                               else (cfg.image_height, cfg.image_width))
-    rows = closed_loop_rows(policy, fitted, eq1, config)
+    rows = closed_loop_rows(policy, fitted, eq1, config, spread)
     episodes, closed = run_closed_loop(policy, rows, config, tuple(resolution), timings, progress)
     result = _assemble(policy, bags, ds, fitted, eq1, history, closed, offline, config, resolution)
+    if spread:
+        result['verdict']['model_spread'] = spread_verdict(closed, spread, config.threshold)
+        result['spread_models'] = spread
     result['steps_s'] = timings.steps
     result['wall_time_s'] = time.perf_counter() - wall
     result = json_safe(result)
@@ -535,6 +624,8 @@ def format_result(result: dict[str, Any]) -> str:
         lines.append('NEAR THE TOLERANCE: ' + fragility_text(v))
     if excitation_advice(result):
         lines.append('MORE EXCITATION: ' + excitation_advice(result))
+    if spread_text(v):
+        lines.append('MODEL UNCERTAINTY: ' + spread_text(v))
     lines.append(f'wrote {result["files"].get("report", "")} and {result["files"]["result"]}')
     return '\n'.join(lines)
 
@@ -546,6 +637,7 @@ def excitation_seconds(summary: dict[str, Any]) -> float:
 
 
 __all__ = ['AUTO', 'EQ1_SPEC', 'FORMAT', 'MODES', 'NEAR_TOLERANCE_EXCITATION_S', 'STANDARD_SPEC', 'PretestConfig',
-           'Timings', 'closed_loop_rows', 'decide', 'excitation_advice', 'excitation_seconds', 'failure_mode',
-           'fit_machine', 'format_result', 'fragility', 'fragility_text', 'heldout_rmse', 'load_measurements',
-           'open_loop', 'pretest', 'run_closed_loop']
+           'SPREAD_ROW', 'Timings', 'closed_loop_rows', 'decide', 'excitation_advice', 'excitation_seconds',
+           'failure_mode', 'final_spec', 'fit_machine', 'format_result', 'fragility', 'fragility_text',
+           'heldout_rmse', 'jackknife_models', 'load_measurements', 'open_loop', 'pretest', 'run_closed_loop',
+           'spread_text', 'spread_verdict']
