@@ -189,6 +189,8 @@ def test_the_command_line_names_bad_input(setup, tmp_path):
     cmd[cmd.index('--bags') + 1] = str(setup / 'sysid')
     res = subprocess.run([*cmd, '--episodes', '0'], capture_output=True, text=True, timeout=300)
     assert res.returncode == 1 and 'episodes' in res.stderr
+    res = subprocess.run([*cmd, '--spread', '--model', 'linear'], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 1 and 'spread: the jackknife needs at least 2 fit episodes' in res.stderr
 
 
 def test_failure_modes_tell_overshoot_stall_and_step_limit_apart():
