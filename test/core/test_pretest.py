@@ -135,6 +135,10 @@ def test_the_jackknife_models_carry_the_fits_uncertainty_into_the_prediction(set
         names) for b in bags])
     assert np.allclose((jk[0] - jk[1])[free], (alone[1] - alone[0])[free], rtol=1e-6, atol=1e-12)
     assert np.all(np.abs(jk[0] - jk[1])[free] > 1e-6 * np.abs(full.get_params(names))[free])
+    # each parameter's jackknife standard error: with two episodes, half the two refits' difference
+    std = np.array([r['parameters'][n]['std'] for n in names])
+    assert np.allclose(std[free], np.abs(jk[0] - jk[1])[free] / 2, rtol=1e-9)
+    assert 'jackknife standard errors' in Path(r['files']['report']).read_text()
     # the default hold-out leaves one fit episode of two: no jackknife, said before any closed loop runs
     with pytest.raises(ValueError, match='spread: the jackknife needs at least 2 fit episodes'):
         pretest(setup / 'run', [setup / 'sysid'], tmp_path / 'one', PretestConfig(model=spec, spread=True))
@@ -143,7 +147,7 @@ def test_the_jackknife_models_carry_the_fits_uncertainty_into_the_prediction(set
 def test_the_spread_verdict_flags_decisions_the_models_disagree_on():
     closed = {'fitted': {'successes': 16, 'episodes': 20}, 'spread_0': {'successes': 20},
               'spread_1': {'successes': 5}}
-    spread = [{'without': 'a', 'deviation': {}}, {'without': 'b', 'deviation': {}}]
+    spread = [{'without': 'a'}, {'without': 'b'}]
     v = spread_verdict(closed, spread, 0.7)
     assert v['counts'] == [16, 20, 5] and v['count_range'] == [5, 20] and v['fragile']
     assert v['decisions'] == ['go', 'no-go', 'undecided']

@@ -283,8 +283,8 @@ def jackknife_models(ds: Any, spec: str, fitted: Path, out: Path, progress: bool
     fit episodes less one, for each; refit i's deviation from the refits' mean, times sqrt(n - 1), added to the
     fitted parameters (clipped into their bounds) -> ``out/spread_I.yaml``. The n models average to the fitted one
     and their spread is the jackknife standard error: a policy whose count moves between them depends on a
-    parameter the measurements do not pin down. -> [{file, without (the episode left out), deviation (the
-    parameters moved most, relative)}]; ValueError when fewer than 2 episodes are fitted."""
+    parameter the measurements do not pin down. -> [{file, without (the episode left out)}]; ValueError when
+    fewer than 2 episodes are fitted."""
     from exact.hydraulics import load_model
     from exact.workbench import fit_model
 
@@ -306,11 +306,20 @@ def jackknife_models(ds: Any, spec: str, fitted: Path, out: Path, progress: bool
         m = full.copy()
         m.set_params(np.clip(theta + d, lo, hi), names)
         save_model(m, out / f'{SPREAD_ROW}_{i}.yaml')
-        rel = np.abs(d) / np.maximum(np.abs(theta), 1e-12)
-        top = np.argsort(-rel)[:3]
-        models.append({'file': str(out / f'{SPREAD_ROW}_{i}.yaml'), 'without': bag.name,
-                       'deviation': {names[k]: float(d[k] / theta[k]) if theta[k] else float(d[k]) for k in top}})
+        models.append({'file': str(out / f'{SPREAD_ROW}_{i}.yaml'), 'without': bag.name})
     return models
+
+
+def parameter_spread(fitted: Path, spread: Sequence[dict]) -> dict[str, dict[str, float]]:
+    """Each fitted parameter with its jackknife standard error (the RMS of the jackknife models' deviations from
+    it; a deviation clipped at a bound counts as clipped): {name: {value, std}}."""
+    from exact.hydraulics import load_model
+
+    full = load_model(fitted)
+    names = full.param_names()
+    dev = np.array([load_model(m['file']).get_params(names) for m in spread]) - full.get_params(names)
+    std = np.sqrt(np.mean(dev ** 2, axis=0))
+    return {n: {'value': float(v), 'std': float(e)} for n, v, e in zip(names, full.get_params(names), std)}
 
 
 def spread_verdict(closed: dict[str, dict], spread: Sequence[dict], threshold: float) -> dict[str, Any]:
@@ -323,8 +332,7 @@ def spread_verdict(closed: dict[str, dict], spread: Sequence[dict], threshold: f
     counts = [closed['fitted']['successes'], *(closed[r]['successes'] for r in rows)]
     decisions = sorted({decide(k, n, threshold)['decision'] for k in counts})
     return {'models': len(rows), 'without': [m['without'] for m in spread], 'counts': counts,
-            'count_range': [min(counts), max(counts)], 'decisions': decisions, 'fragile': len(decisions) > 1,
-            'deviation': [m['deviation'] for m in spread]}
+            'count_range': [min(counts), max(counts)], 'decisions': decisions, 'fragile': len(decisions) > 1}
 
 
 def spread_text(v: dict[str, Any]) -> str:
@@ -510,6 +518,7 @@ def pretest(policy_source: str | Path | Sequence[str | Path], bags: Sequence[str
     if spread:
         result['verdict']['model_spread'] = spread_verdict(closed, spread, config.threshold)
         result['spread_models'] = spread
+        result['parameters'] = parameter_spread(fitted, spread)
     result['steps_s'] = timings.steps
     result['wall_time_s'] = time.perf_counter() - wall
     result = json_safe(result)
@@ -639,5 +648,6 @@ def excitation_seconds(summary: dict[str, Any]) -> float:
 __all__ = ['AUTO', 'EQ1_SPEC', 'FORMAT', 'MODES', 'NEAR_TOLERANCE_EXCITATION_S', 'STANDARD_SPEC', 'PretestConfig',
            'SPREAD_ROW', 'Timings', 'closed_loop_rows', 'decide', 'excitation_advice', 'excitation_seconds',
            'failure_mode', 'final_spec', 'fit_machine', 'format_result', 'fragility', 'fragility_text',
-           'heldout_rmse', 'jackknife_models', 'load_measurements', 'open_loop', 'pretest', 'run_closed_loop',
+           'heldout_rmse', 'jackknife_models', 'load_measurements', 'open_loop', 'parameter_spread', 'pretest',
+           'run_closed_loop',
            'spread_text', 'spread_verdict']

@@ -71,6 +71,11 @@ def _models_html(r: dict[str, Any]) -> list[str]:
         dz = [[html.escape(k)] + [_fmt(dec[k][j], 3) for j in JOINT_NAMES]
               for k in ('training_dead_zone', 'machine_dead_zone')]
         parts.append(_table_html(['dead zone (probed)', *JOINT_NAMES], dz))
+    if r.get('parameters'):
+        rows = [[html.escape(n), _fmt(p['value'], 6), _fmt(p['std'], 6),
+                 _fmt(100 * p['std'] / abs(p['value']), 1) if p['value'] else '-'] for n, p in r['parameters'].items()]
+        parts.append('<details><summary>fitted parameters with their jackknife standard errors (--spread)</summary>'
+                     + _table_html(['parameter', 'value', 'std', 'std [% of value]'], rows) + '</details>')
     return parts
 
 
