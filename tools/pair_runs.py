@@ -95,12 +95,17 @@ def pair_row(name: str, machine: list[Path], predicted: list[Path], band: float 
         near = [s for s in seeds if abs(eps[s]['margin']) < band]
         return {'successes': ok, 'success_ci95': list(wilson_interval(ok, n)),
                 'tip_error_mean_m': _mean([eps[s]['tip_error_m'] for s in seeds]),
-                'mean_steps': _mean([eps[s]['steps'] for s in seeds]), 'near_tolerance': len(near)}
+                'mean_steps': _mean([eps[s]['steps'] for s in seeds]),
+                'mean_done_step': _mean([eps[s]['done_step'] for s in done]), 'near_tolerance': len(near)}
+
+    # steps to the task done: over the starts both sides succeeded on (and recorded it), the same starts each side
+    done = [s for s in seeds if m[s].get('done_step') is not None and p[s].get('done_step') is not None]
 
     diff = [p[s]['tip_error_m'] - m[s]['tip_error_m'] for s in seeds]
     row = {'row': name, 'starts': n, 'seeds': [seeds[0], seeds[-1]] if seeds else [], 'machine': side(m),
            'predicted': side(p), 'agree': sum(bool(m[s]['success']) == bool(p[s]['success']) for s in seeds),
-           'tip_error_diff_mean_m': _mean(diff), 'tip_error_diff_sd_m': _sd(diff), 'band': band}
+           'tip_error_diff_mean_m': _mean(diff), 'tip_error_diff_sd_m': _sd(diff), 'band': band,
+           'done_starts': len(done)}
     row['gap_points'] = 100.0 * (row['predicted']['successes'] - row['machine']['successes']) / n if n else math.nan
     return row
 
@@ -108,17 +113,23 @@ def pair_row(name: str, machine: list[Path], predicted: list[Path], band: float 
 def markdown(rows: list[dict[str, Any]]) -> str:
     """The rows as a markdown table."""
     head = ('| row | starts | the machine | predicted | gap [points] | starts agreeing | final tip error [m] machine / '
-            'predicted (paired difference, sd) | mean steps machine / predicted | near a tolerance machine / '
-            'predicted |')
+            'predicted (paired difference, sd) | mean steps (to the task done) machine / predicted | near a tolerance '
+            'machine / predicted |')
     lines = [head, '|' + '---|' * 9]
     for r in rows:
         m, p = r['machine'], r['predicted']
         lines.append(f'| {r["row"]} | {r["starts"]} | {m["successes"]}/{r["starts"]} | {p["successes"]}/{r["starts"]} '
                      f'| {r["gap_points"]:+.0f} | {r["agree"]}/{r["starts"]} | {m["tip_error_mean_m"]:.3f} / '
                      f'{p["tip_error_mean_m"]:.3f} ({r["tip_error_diff_mean_m"]:+.3f}, {r["tip_error_diff_sd_m"]:.3f}) '
-                     f'| {m["mean_steps"]:.0f} / {p["mean_steps"]:.0f} | {m["near_tolerance"]} / '
+                     f'| {_steps(m)} / {_steps(p)} | {m["near_tolerance"]} / '
                      f'{p["near_tolerance"]} |')
     return '\n'.join(lines) + '\n'
+
+
+def _steps(side: dict[str, Any]) -> str:
+    """'571 (420)': mean steps and, where the episodes record it, the mean steps until the task was done."""
+    done = side.get('mean_done_step')
+    return f'{side["mean_steps"]:.0f}' + ('' if done is None or math.isnan(done) else f' ({done:.0f})')
 
 
 def parse_rows(argv: list[str]) -> list[tuple[str, list[Path], list[Path]]]:

@@ -205,9 +205,17 @@ def test_closed_loop_success_comes_from_the_task_criteria():
     again = criteria.evaluate('reach', loop.sim, good.tips[0], good.steps)
     assert again.success and again.tip_error == pytest.approx(good.tip_error)
     assert np.allclose(good.tips[-1], loop.sim.tip()) and len(good.tips) == good.steps + 1
+    # done_step: the first step from which the tip stayed within the tolerance of the cone top to the end
+    cone = loop.sim.terrain.cone
+    target = np.array([cone.x, cone.y, loop.sim.terrain.cone_base_z + cone.height])
+    inside = np.linalg.norm(good.tips[1:] - target, axis=1) <= criteria.REACH_TOLERANCE
+    first = good.steps - int(np.argmin(inside[::-1])) + 1 if not inside.all() else 1
+    assert inside[-1] and good.done_step == first and 1 < good.done_step < good.steps
+    assert not inside[good.done_step - 2]  # the step before it was outside
     idle = ClosedLoop('reach', ClosedLoopConfig(episodes=1, max_steps=15, jpeg_quality=0), ('camera',), 'valve',
                       (24, 32)).run_episode(NeutralRunner(), 0)
     assert not idle.success and idle.reason == 'step_limit' and idle.steps == 15  # never moved: no early end
+    assert idle.done_step is None and idle.summary()['done_step'] is None
     assert np.allclose(idle.start_joints, good.start_joints)  # the same seed, the same start state
 
 

@@ -15,9 +15,10 @@ pair_runs = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(pair_runs)
 
 
-def _episode(seed, err, dumped=1.0, steps=400):
-    return {'seed': seed, 'success': err <= 0.3 and dumped >= 0.5, 'tip_error_m': err, 'dumped_m3': dumped,
-            'steps': steps}
+def _episode(seed, err, dumped=1.0, steps=400, done=None):
+    ok = err <= 0.3 and dumped >= 0.5
+    return {'seed': seed, 'success': ok, 'tip_error_m': err, 'dumped_m3': dumped, 'steps': steps,
+            'done_step': done if ok else None}
 
 
 def _write(folder: Path, kind: str, eps: list[dict]) -> Path:
@@ -68,3 +69,17 @@ def test_missing_or_doubled_starts_and_bad_folders_are_named(tmp_path, capsys):
     (tmp_path / 'bad' / 'pretest.json').write_text(json.dumps({'task': 'reach', 'closed_loop': {}}))
     with pytest.raises(pair_runs.PairError, match='bad/pretest.json: no closed-loop episodes at closed_loop/fitted'):
         pair_runs.episodes(tmp_path / 'bad')
+
+
+def test_steps_to_the_task_done_compare_the_starts_both_sides_finished(tmp_path):
+    m = _write(tmp_path / 'm', 'eval', [_episode(1, 0.1, steps=500, done=300), _episode(2, 0.1, steps=520, done=310),
+                                        _episode(3, 0.5, steps=1000)])
+    p = _write(tmp_path / 'p', 'pretest', [_episode(1, 0.1, steps=900, done=320), _episode(2, 0.5, steps=1000),
+                                           _episode(3, 0.1, steps=600, done=100)])
+    row = pair_runs.pair_row('cold', [m], [p])
+    assert row['done_starts'] == 1  # start 1 only: 2 failed in the prediction, 3 on the machine
+    assert row['machine']['mean_done_step'] == 300 and row['predicted']['mean_done_step'] == 320
+    assert '| 673 (300) / 833 (320) |' in pair_runs.markdown([row])
+    old = _write(tmp_path / 'old', 'eval', [{**_episode(1, 0.1), 'done_step': None}])  # recorded before done_step
+    row = pair_runs.pair_row('cold', [old], [_write(tmp_path / 'old_p', 'pretest', [_episode(1, 0.1, done=5)])])
+    assert row['done_starts'] == 0 and '| 400 / 400 |' in pair_runs.markdown([row])

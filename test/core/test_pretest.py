@@ -76,6 +76,9 @@ def test_pretest_fits_the_machine_runs_every_row_and_reports(setup):
         assert set(row['failure_modes']) <= set(MODES)
         assert row['decision'] == decide(row['successes'], 2, 0.7)['decision']
         assert all(e['steps'] <= 8 for e in row['episodes_detail'])
+        done = [e['done_step'] for e in row['episodes_detail'] if e['done_step'] is not None]
+        assert all(e['success'] == (e['done_step'] is not None) for e in row['episodes_detail'])
+        assert row['mean_done_step'] is None if not done else row['mean_done_step'] == pytest.approx(np.mean(done))
     assert r['closed_loop']['fitted_adapted']['decoding']['machine_dead_zone']['boom'] == pytest.approx(0.2, abs=0.06)
     assert r['verdict']['decision'] == r['closed_loop']['fitted']['decision'] and 'adapted' in r['verdict']
     assert set(r['open_loop']) == {'paper_eq1', 'fitted'}
@@ -89,7 +92,8 @@ def test_pretest_fits_the_machine_runs_every_row_and_reports(setup):
     assert 'src="http' not in page and '<link' not in page and '<script' not in page
     assert r['verdict']['decision'].upper() in page
     text = format_result(r)
-    assert 'DECISION' in text and 'fitted_adapted' in text
+    assert 'DECISION' in text and 'fitted_adapted' in text and 'done at' in text
+    assert 'steps to the task done' in page
     near = r['verdict']['near_tolerance']
     assert near == {**r['closed_loop']['fitted']['near_tolerance'], 'decisions': near['decisions']}
     assert r['verdict']['fragile'] == (len(near['decisions']) > 1)

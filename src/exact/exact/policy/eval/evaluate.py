@@ -501,6 +501,7 @@ def closed_loop_metrics(eps: list[ClosedLoopEpisode], demo_valves: list[Any]) ->
     out: dict[str, Any] = {
         'episodes': n, 'successes': ok, 'success_rate': ok / n if n else math.nan, 'success_ci95': [lo, hi],
         'mean_steps': float(np.mean([e.steps for e in eps])),
+        'mean_done_step': nanmean([e.done_step for e in eps if e.done_step is not None]),
         'reasons': {r: sum(e.reason == r for e in eps) for r in ('still', 'step_limit')},
         'tip_error_mean_m': nanmean([e.tip_error for e in eps]),
         'dumped_mean_m3': float(np.mean([e.dumped for e in eps])),

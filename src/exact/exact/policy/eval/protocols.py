@@ -238,6 +238,9 @@ class ClosedLoopEpisode:
         actions: (steps, A) the policy's actions ([counts] or [rad]).
         step_s: (steps,) wall time of each policy step [s].
         margin: The criterion's relative slack at the end (``exact.operators.criteria.margin``; >= 0: success).
+        done_step: Steps until the task was done: the first step from which the criterion held to the end (its
+            settling time in steps; None when it does not hold at the end). An episode ends ``still_s`` after the
+            machine stops, so ``steps`` also counts how long the policy went on moving after the task was done.
     """
 
     index: int
@@ -254,12 +257,14 @@ class ClosedLoopEpisode:
     actions: np.ndarray
     step_s: np.ndarray = field(repr=False)
     margin: float = math.nan
+    done_step: int | None = None
 
     def summary(self) -> dict[str, Any]:
         """Plain-data record (for metrics JSON)."""
         return {'index': self.index, 'seed': self.seed, 'success': self.success, 'steps': self.steps,
                 'reason': self.reason, 'tip_error_m': self.tip_error, 'dumped_m3': self.dumped,
-                'margin': self.margin, 'detail': self.detail, 'start_joints': self.start_joints.tolist()}
+                'margin': self.margin, 'done_step': self.done_step, 'detail': self.detail,
+                'start_joints': self.start_joints.tolist()}
 
 
 class ClosedLoop:
@@ -331,8 +336,8 @@ class ClosedLoop:
         dt = sim.config.dt
         still_needed = int(np.ceil(cfg.still_s / dt - 1e-9))
         tips, valves, actions, step_s = [start_tip], [], [], []
-        moved, still, reason = False, 0, 'step_limit'
-        for _ in range(self.max_steps):
+        moved, still, reason, done = False, 0, 'step_limit', None
+        for step in range(1, self.max_steps + 1):
             q_meas = sim.measure_joints()
             images = self.observe()
             t0 = time.perf_counter()
@@ -349,6 +354,10 @@ class ClosedLoop:
             actions.append(action)
             valves.append(info.valve)
             tips.append(sim.tip())
+            if criteria.evaluate(self.task, sim, start_tip, step).success:
+                done = step if done is None else done
+            else:
+                done = None
             if float(np.max(np.abs(info.qdot))) >= cfg.still_speed:
                 moved, still = True, 0
             else:
@@ -362,7 +371,8 @@ class ClosedLoop:
                                  success=bool(outcome.success), steps=steps, reason=reason,
                                  tip_error=float(outcome.tip_error), dumped=float(outcome.dumped),
                                  detail=outcome.detail, tips=np.array(tips), valves=np.array(valves),
-                                 actions=np.array(actions), step_s=np.array(step_s), margin=float(outcome.margin))
+                                 actions=np.array(actions), step_s=np.array(step_s), margin=float(outcome.margin),
+                                 done_step=done if outcome.success else None)
 
     def run(self, runner: Runner, progress: bool = False, desc: str = 'closed loop',
             on_episode: Callable[[ClosedLoopEpisode], None] | None = None) -> list[ClosedLoopEpisode]:

@@ -615,11 +615,15 @@ def format_result(result: dict[str, Any]) -> str:
     lo, hi = v['success_ci95']
     lines = [f'pretest of {result["policy"]} ({result["task"]}) on {result["excitation_s"]:.0f} s of measurements '
              f'({result["measurements"]["bags"]} bags); model {result["model_spec"]} -> {result["fitted_model"]}',
-             f'{"row":<16}{"plant":<22}{"success":>10}{"95 % CI":>14}  {"decision":<10} failure modes']
+             f'{"row":<16}{"plant":<22}{"success":>10}{"95 % CI":>14}{"done at":>9}{"steps":>7}  {"decision":<10} '
+             'failure modes']
     for name, row in result['closed_loop'].items():
         modes = ', '.join(f'{m} {n}' for m, n in row['failure_modes'].items() if m != 'success') or '-'
         ci = f'[{row["success_ci95"][0]:.2f}, {row["success_ci95"][1]:.2f}]'
-        lines.append(f'{name:<16}{Path(row["plant"]).name:<22}{row["successes"]:>5}/{row["episodes"]:<4}{ci:>14}  '
+        done = row.get('mean_done_step')  # mean steps to the task done (successes; None: none); 'steps': to the end
+        done = '-' if done is None or math.isnan(done) else f'{done:.0f}'
+        lines.append(f'{name:<16}{Path(row["plant"]).name:<22}{row["successes"]:>5}/{row["episodes"]:<4}{ci:>14}'
+                     f'{done:>9}{row["mean_steps"]:>7.0f}  '
                      f'{row["decision"]:<10} {modes}')
     for name, o in result['open_loop'].items():
         lines.append(f'open loop, {name}: joint RMSE {o["joint_rmse_mean_rad"]:.3f} rad, final tip error '

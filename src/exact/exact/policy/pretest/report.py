@@ -50,9 +50,10 @@ def _rows_table(r: dict[str, Any]) -> str:
         modes = ', '.join(f'{m} {n}' for m, n in row['failure_modes'].items() if m != 'success') or '-'
         body.append([html.escape(row['label']), html.escape(Path(row['plant']).name), _ci(row),
                      f'<span class="{_DECISION_CLASS[row["decision"]]}">{row["decision"]}</span>', html.escape(modes),
-                     _fmt(row['tip_error_mean_m'], 2), _fmt(row['mean_steps'], 0)])
+                     _fmt(row['tip_error_mean_m'], 2), _fmt(row.get('mean_done_step'), 0),
+                     _fmt(row['mean_steps'], 0)])
     return _table_html(['row', 'plant', 'success [95 % CI]', 'decision', 'failure modes', 'mean final tip error [m]',
-                        'mean steps'], body, left=2)
+                        'steps to the task done (successes, mean)', 'mean steps'], body, left=2)
 
 
 def _models_html(r: dict[str, Any]) -> list[str]:
