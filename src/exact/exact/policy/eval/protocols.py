@@ -325,8 +325,11 @@ class ClosedLoop:
                 images[name] = obs.elevation[name]
         return images
 
-    def run_episode(self, runner: Runner, index: int) -> ClosedLoopEpisode:
-        """Episode ``index`` driven by ``runner`` (reset here); see the module docstring for the rules."""
+    def run_episode(self, runner: Runner, index: int,
+                    on_step: Callable[[int, Any, VirtualExcavator], None] | None = None) -> ClosedLoopEpisode:
+        """Episode ``index`` driven by ``runner`` (reset here); see the module docstring for the rules.
+        ``on_step(step, info, sim)``: called after every simulator step (1-based ``step``, the step's ``StepInfo``)
+        to record what the episode does not keep (``tools/episode_trace.py``)."""
         self.start(index)
         sim, cfg = self.sim, self.config
         start_joints = sim.q.copy()
@@ -354,6 +357,8 @@ class ClosedLoop:
             actions.append(action)
             valves.append(info.valve)
             tips.append(sim.tip())
+            if on_step is not None:
+                on_step(step, info, sim)
             if criteria.evaluate(self.task, sim, start_tip, step).success:
                 done = step if done is None else done
             else:
