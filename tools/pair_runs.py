@@ -10,10 +10,10 @@ joins them by start seed into one row per group:
 Per row: the machine's successes and the prediction's over the starts both ran (95 % Wilson intervals), the gap
 in points, how many starts agree (both succeed or both fail), the final tip error of both and their paired
 difference, the mean episode length and the mean steps until the task was done (``done_step``, over the starts
-both sides succeeded on; outputs recorded before it show the length alone), and the episodes near a tolerance (``exact.operators.criteria.margin``, from
-each episode's final tip error and dumped volume, so older outputs without margins count too). A
-start run twice in a group is an error (naming both folders), and so is a start one side lacks: nothing is
-silently left out. Writes OUT/pairs.json and OUT/pairs.md; prints the table.
+both sides succeeded on; outputs recorded before it show the length alone), and the episodes near a tolerance
+(``exact.operators.criteria.margin``, from each episode's final tip error and dumped volume, so older outputs
+without margins count too). A start run twice in a group is an error (naming both folders), and so is a start one
+side lacks: nothing is silently left out. Writes OUT/pairs.json and OUT/pairs.md; prints the table.
 """
 
 from __future__ import annotations
