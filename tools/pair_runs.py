@@ -8,12 +8,12 @@ joins them by start seed into one row per group:
         --row cold runs/c8/machine_cold_* -- runs/c8/pretest_cold_* -o docs/pretest/runs/campaign8
 
 Per row: the machine's successes and the prediction's over the starts both ran (95 % Wilson intervals), the gap
-in points, how many starts agree (both succeed or both fail), the final tip error of both and their paired
-difference, the mean episode length and the mean steps until the task was done (``done_step``, over the starts
-both sides succeeded on; outputs recorded before it show the length alone), and the episodes near a tolerance
-(``exact.operators.criteria.margin``, from each episode's final tip error and dumped volume, so older outputs
-without margins count too). A start run twice in a group is an error (naming both folders), and so is a start one
-side lacks: nothing is silently left out. Writes OUT/pairs.json and OUT/pairs.md; prints the table.
+in points, how many starts agree (both succeed or both fail), the final tip error of both and the dumped soil with
+their paired differences, the mean episode length and the mean steps until the task was done (``done_step``, over
+the starts both sides succeeded on; outputs recorded before it show the length alone), and the episodes near a
+tolerance (``exact.operators.criteria.margin``, from each episode's final tip error and dumped volume, so older
+outputs without margins count too). A start run twice in a group is an error (naming both folders), and so is a
+start one side lacks: nothing is silently left out. Writes OUT/pairs.json and OUT/pairs.md; prints the table.
 """
 
 from __future__ import annotations
@@ -47,9 +47,12 @@ def episodes(folder: Path) -> dict[int, dict[str, Any]]:
                 task = data['task']
                 for k in keys:
                     data = data[k]
-                return {int(e['seed']): {**e, 'folder': str(folder),
-                                         'margin': margin(task, e['tip_error_m'], e['dumped_m3'])}
-                        for e in data['episodes_detail']}
+                out = {}
+                for e in data['episodes_detail']:
+                    tip = math.nan if e['tip_error_m'] is None else float(e['tip_error_m'])  # dig_dump: none (null)
+                    out[int(e['seed'])] = {**e, 'folder': str(folder), 'tip_error_m': tip,
+                                           'margin': margin(task, tip, e['dumped_m3'])}
+                return out
             except (KeyError, TypeError) as exc:
                 raise PairError(f'{path}: no closed-loop episodes at {"/".join(keys)} ({exc})') from exc
     raise PairError(f'{folder}: neither {" nor ".join(SOURCES)} (not an exact eval or exact pretest output)')
@@ -96,6 +99,7 @@ def pair_row(name: str, machine: list[Path], predicted: list[Path], band: float 
         near = [s for s in seeds if abs(eps[s]['margin']) < band]
         return {'successes': ok, 'success_ci95': list(wilson_interval(ok, n)),
                 'tip_error_mean_m': _mean([eps[s]['tip_error_m'] for s in seeds]),
+                'dumped_mean_m3': _mean([eps[s]['dumped_m3'] for s in seeds]),
                 'mean_steps': _mean([eps[s]['steps'] for s in seeds]),
                 'mean_done_step': _mean([eps[s]['done_step'] for s in done]), 'near_tolerance': len(near)}
 
@@ -103,9 +107,11 @@ def pair_row(name: str, machine: list[Path], predicted: list[Path], band: float 
     done = [s for s in seeds if m[s].get('done_step') is not None and p[s].get('done_step') is not None]
 
     diff = [p[s]['tip_error_m'] - m[s]['tip_error_m'] for s in seeds]
+    dumped = [p[s]['dumped_m3'] - m[s]['dumped_m3'] for s in seeds]
     row = {'row': name, 'starts': n, 'seeds': [seeds[0], seeds[-1]] if seeds else [], 'machine': side(m),
            'predicted': side(p), 'agree': sum(bool(m[s]['success']) == bool(p[s]['success']) for s in seeds),
-           'tip_error_diff_mean_m': _mean(diff), 'tip_error_diff_sd_m': _sd(diff), 'band': band,
+           'tip_error_diff_mean_m': _mean(diff), 'tip_error_diff_sd_m': _sd(diff),
+           'dumped_diff_mean_m3': _mean(dumped), 'dumped_diff_sd_m3': _sd(dumped), 'band': band,
            'done_starts': len(done)}
     row['gap_points'] = 100.0 * (row['predicted']['successes'] - row['machine']['successes']) / n if n else math.nan
     return row
@@ -114,17 +120,30 @@ def pair_row(name: str, machine: list[Path], predicted: list[Path], band: float 
 def markdown(rows: list[dict[str, Any]]) -> str:
     """The rows as a markdown table."""
     head = ('| row | starts | the machine | predicted | gap [points] | starts agreeing | final tip error [m] machine / '
-            'predicted (paired difference, sd) | mean steps (to the task done) machine / predicted | near a tolerance '
-            'machine / predicted |')
-    lines = [head, '|' + '---|' * 9]
+            'predicted (paired difference, sd) | dumped [m^3] machine / predicted (paired difference, sd) | mean steps '
+            '(to the task done) machine / predicted | near a tolerance machine / predicted |')
+    lines = [head, '|' + '---|' * 10]
     for r in rows:
         m, p = r['machine'], r['predicted']
         lines.append(f'| {r["row"]} | {r["starts"]} | {m["successes"]}/{r["starts"]} | {p["successes"]}/{r["starts"]} '
-                     f'| {r["gap_points"]:+.0f} | {r["agree"]}/{r["starts"]} | {m["tip_error_mean_m"]:.3f} / '
-                     f'{p["tip_error_mean_m"]:.3f} ({r["tip_error_diff_mean_m"]:+.3f}, {r["tip_error_diff_sd_m"]:.3f}) '
-                     f'| {_steps(m)} / {_steps(p)} | {m["near_tolerance"]} / '
+                     f'| {r["gap_points"]:+.0f} | {r["agree"]}/{r["starts"]} | {_paired(r, "tip_error", "m")} '
+                     f'| {_paired(r, "dumped", "m3")} | {_steps(m)} / {_steps(p)} | {m["near_tolerance"]} / '
                      f'{p["near_tolerance"]} |')
     return '\n'.join(lines) + '\n'
+
+
+def _paired(row: dict[str, Any], what: str, unit: str) -> str:
+    """'0.164 / 0.170 (+0.006, 0.010)': both sides' means and the paired difference; '-' where the task has none
+    (dig_dump's tip error)."""
+    m, p = row['machine'][f'{what}_mean_{unit}'], row['predicted'][f'{what}_mean_{unit}']
+    if math.isnan(m) or math.isnan(p):
+        return '-'
+    return (f'{m:.3f} / {p:.3f} ({row[f"{what}_diff_mean_{unit}"]:+.3f}, '
+            f'{_fmt_sd(row[f"{what}_diff_sd_{unit}"])})')
+
+
+def _fmt_sd(value: float) -> str:
+    return '-' if math.isnan(value) else f'{value:.3f}'
 
 
 def _steps(side: dict[str, Any]) -> str:

@@ -21,13 +21,13 @@ def _episode(seed, err, dumped=1.0, steps=400, done=None):
             'done_step': done if ok else None}
 
 
-def _write(folder: Path, kind: str, eps: list[dict]) -> Path:
+def _write(folder: Path, kind: str, eps: list[dict], task: str = 'dig_dump_return') -> Path:
     folder.mkdir(parents=True)
     if kind == 'eval':
-        data = {'task': 'dig_dump_return', 'closed_loop': {'rows': {'act': {'episodes_detail': eps}}}}
+        data = {'task': task, 'closed_loop': {'rows': {'act': {'episodes_detail': eps}}}}
         (folder / 'eval_metrics.json').write_text(json.dumps(data))
     else:
-        data = {'task': 'dig_dump_return', 'closed_loop': {'fitted': {'episodes_detail': eps}}}
+        data = {'task': task, 'closed_loop': {'fitted': {'episodes_detail': eps}}}
         (folder / 'pretest.json').write_text(json.dumps(data))
     return folder
 
@@ -80,6 +80,21 @@ def test_steps_to_the_task_done_compare_the_starts_both_sides_finished(tmp_path)
     assert row['done_starts'] == 1  # start 1 only: 2 failed in the prediction, 3 on the machine
     assert row['machine']['mean_done_step'] == 300 and row['predicted']['mean_done_step'] == 320
     assert '| 673 (300) / 833 (320) |' in pair_runs.markdown([row])
+    assert '| 0.233 / 0.233 (+0.000, 0.400) | 1.000 / 1.000 (+0.000, 0.000) |' in pair_runs.markdown([row])
     old = _write(tmp_path / 'old', 'eval', [{**_episode(1, 0.1), 'done_step': None}])  # recorded before done_step
     row = pair_runs.pair_row('cold', [old], [_write(tmp_path / 'old_p', 'pretest', [_episode(1, 0.1, done=5)])])
     assert row['done_starts'] == 0 and '| 400 / 400 |' in pair_runs.markdown([row])
+
+
+def test_dig_dump_episodes_without_a_tip_error_pair_on_the_dumped_soil(tmp_path):
+    def dd(seed, dumped):  # exact eval / exact pretest write dig_dump's tip error as null
+        return {'seed': seed, 'success': dumped >= 0.5, 'tip_error_m': None, 'dumped_m3': dumped, 'steps': 600,
+                'done_step': 400 if dumped >= 0.5 else None}
+    m = _write(tmp_path / 'm', 'eval', [dd(1, 1.0), dd(2, 0.47)], task='dig_dump')
+    p = _write(tmp_path / 'p', 'pretest', [dd(1, 0.9), dd(2, 0.53)], task='dig_dump')
+    row = pair_runs.pair_row('cold', [m], [p])
+    assert row['machine']['successes'] == 1 and row['predicted']['successes'] == 2 and row['agree'] == 1
+    assert row['dumped_diff_mean_m3'] == pytest.approx(-0.02)  # -0.1 and +0.06
+    assert row['dumped_diff_sd_m3'] == pytest.approx(0.1131, abs=1e-4)
+    assert row['machine']['near_tolerance'] == 1 and row['predicted']['near_tolerance'] == 1  # 0.47, 0.53 of 0.5
+    assert '| - | 0.735 / 0.715 (-0.020, 0.113) | 600 (400) / 600 (400) |' in pair_runs.markdown([row])
