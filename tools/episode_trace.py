@@ -7,7 +7,8 @@ target), every joint's speed, the valve commands. Writes OUT/trace.json and OUT/
 
     tools/run.sh python tools/episode_trace.py --policy params/policies/dig_dump_cpu --seed 1000015 \\
         --plant machine=cold --plant fitted=docs/pretest/runs/campaign12_dd48/final_pretest_cold_1000015/fitted.yaml \\
-        --execution ensemble:m=0.01 --backend onnxruntime --threads 1 -o docs/pretest/figures/trace_cold_1000015
+        --execution ensemble:m=0.01 --backend onnxruntime --threads 1 --render-resolution 96x128 \\
+        -o docs/pretest/trace_cold_1000015
 
 The plants are simulator plants (a name or a valve-model YAML), so a fitted model and the stand-in it was fitted
 to can be put side by side; no ROS, no DDS.
@@ -24,6 +25,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from exact.constants import JOINT_NAMES, NEUTRAL
 from exact.operators import criteria
 from exact.policy.eval.evaluate import Row, load_policy
 from exact.policy.eval.protocols import ClosedLoop, ClosedLoopConfig
@@ -69,7 +71,6 @@ def plot(task: str, traces: dict[str, dict[str, Any]], still_speed: float, path:
     longest = max(traces.values(), key=lambda t: t['steps'])
     moving = np.abs(np.array(longest['qdot'])) >= still_speed
     joint = int(np.argmax([np.max(np.nonzero(moving[:, j])[0], initial=-1) for j in range(moving.shape[1])]))
-    names = ('swing', 'boom', 'stick', 'bucket')
     fig, ax = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
     for name, t in traces.items():
         steps = np.arange(1, t['steps'] + 1)
@@ -79,7 +80,7 @@ def plot(task: str, traces: dict[str, dict[str, Any]], still_speed: float, path:
             for a in ax:
                 a.axvline(t['done_step'], color=line.get_color(), ls='--', lw=0.8)
         ax[1].plot(steps, np.abs(np.array(t['qdot'])).max(axis=1), lw=0.7, color=line.get_color())
-        ax[2].plot(steps, np.array(t['valves'])[:, joint] - 8190, lw=0.7, color=line.get_color())
+        ax[2].plot(steps, np.array(t['valves'])[:, joint] - NEUTRAL, lw=0.7, color=line.get_color())
     limit = criteria.REACH_TOLERANCE if task == 'reach' else criteria.DUMP_MIN_VOLUME
     ax[0].axhline(limit, ls=':', c='k')
     ax[0].set_ylabel('tip error [m]' if task == 'reach' else 'soil in the dump zone [m^3]')
@@ -87,7 +88,7 @@ def plot(task: str, traces: dict[str, dict[str, Any]], still_speed: float, path:
     ax[1].axhline(still_speed, ls=':', c='k')
     ax[1].set_yscale('log')
     ax[1].set_ylabel('fastest joint [rad/s]')
-    ax[2].set_ylabel(f'{names[joint]} valve - neutral [counts]')
+    ax[2].set_ylabel(f'{JOINT_NAMES[joint]} valve - neutral [counts]')
     ax[2].set_xlabel('step (0.1 s)')
     fig.suptitle(f'{task}, start {longest["seed"]}: dashed, the step the task was done')
     fig.tight_layout()
