@@ -20,7 +20,8 @@ protocol, the gap in points and the rank correlation (Spearman) over the rows.
 
 collects the same table from chunk folders run by hand, each named ``VARIANT[_eq1]_{machine|pretest}_MACHINE_SEED``
 (``exact eval --plant`` -> eval_metrics.json, ``exact pretest`` -> pretest.json; VARIANT ``decoded`` is the policy
-decoded for the fitted model, ``final`` / ``astrained`` the policy as trained), a start counted once per row, with
+decoded for the fitted model, ``final`` / ``astrained`` the policy as trained, ``single-decoded`` (any
+``NAME-decoded``) the variant NAME decoded for the fitted model), a start counted once per row, with
 how many of the starts run on both sides agree.
 """
 
@@ -119,24 +120,29 @@ def collect(specs: list[str]) -> list[dict]:
 AS_ITSELF = ('final', 'astrained', 'decoded')
 
 
-def _chunk(folder: Path) -> tuple[str, str, str]:
-    """``VARIANT[_eq1]_{machine|pretest}_MACHINE_SEED`` -> (variant, kind, machine)."""
+def _chunk(folder: Path) -> tuple[str, str, str, str]:
+    """``VARIANT[-decoded][_eq1]_{machine|pretest}_MACHINE_SEED`` -> (variant, kind, machine, decoding of the machine
+    run: 'decoded' for ``decoded`` or ``VARIANT-decoded``, else 'as trained')."""
     parts = [p for p in folder.name.split('_') if p != 'eq1']
     if len(parts) < 4 or parts[1] not in ('machine', 'pretest') or not parts[-1].isdigit():
-        raise SystemExit(f'--collect-chunks: {folder}: expected VARIANT[_eq1]_{{machine|pretest}}_MACHINE_SEED')
-    return ('final' if parts[0] in AS_ITSELF else parts[0]), parts[1], '_'.join(parts[2:-1])
+        raise SystemExit(f'--collect-chunks: {folder}: expected '
+                         'VARIANT[-decoded][_eq1]_{machine|pretest}_MACHINE_SEED')
+    variant, dash, suffix = parts[0].partition('-')
+    if dash and suffix != 'decoded' or not variant:
+        raise SystemExit(f'--collect-chunks: {folder}: variant {parts[0]!r}: expected VARIANT or VARIANT-decoded')
+    decoding = 'decoded' if dash or variant == 'decoded' else 'as trained'
+    return ('final' if variant in AS_ITSELF else variant), parts[1], '_'.join(parts[2:-1]), decoding
 
 
 def _read_chunk(folder: Path, policy: str, runs: dict, open_loop: dict) -> None:
     """One chunk folder's episodes into ``runs[(policy, variant, decoding, machine, source)] = {seed: success}``."""
-    variant, kind, machine = _chunk(folder)
+    variant, kind, machine, decoding = _chunk(folder)
     name = 'eval_metrics.json' if kind == 'machine' else 'pretest.json'
     try:
         r = json.loads((folder / name).read_text())
     except (OSError, ValueError) as e:
         raise SystemExit(f'--collect-chunks: {folder / name}: {e}') from e
     if kind == 'machine':
-        decoding = 'decoded' if folder.name.startswith('decoded_') else 'as trained'
         episodes = {'truth': r['closed_loop']['rows']['act']['episodes_detail']}
         keys = {(decoding, 'truth'): 'truth'}
     else:

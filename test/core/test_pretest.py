@@ -334,10 +334,15 @@ def test_chunks_run_by_hand_collect_into_the_campaign_table_each_start_once(tmp_
               {'fitted': {'passes': False}})
     predicted('final_pretest_cold_1000000', {'fitted': eps(range(3), {0})})  # the same starts again: once
     machine('single_machine_heavy_bucket_1000000', range(4), {0, 1, 2, 3})
+    machine('single-decoded_machine_worn_1000000', range(5), {0, 2})  # a variant decoded for the fitted model
+    predicted('single-decoded_pretest_worn_1000000', {'fitted': eps(range(5), set()),
+                                                      'fitted_adapted': eps(range(5), {0, 2, 3})})
     rows = campaign.collect_chunks([f'p={tmp_path / "c"}'])
     got = {(r['machine'], r['variant'], r['decoding']): r for r in rows}
     assert set(got) == {('cold', 'p final', 'as trained'), ('cold', 'p final', 'decoded'),
-                        ('heavy_bucket', 'p single', 'as trained')}
+                        ('heavy_bucket', 'p single', 'as trained'), ('worn', 'p single', 'decoded')}
+    single = got[('worn', 'p single', 'decoded')]
+    assert single['truth'] == [2, 5] and single['fitted'] == [3, 5] and single['agree'] == [4, 5]
     trained = got[('cold', 'p final', 'as trained')]
     assert trained['truth'] == [3, 10] and trained['fitted'] == [1, 5] and trained['eq1'] == [5, 5]
     assert trained['agree'] == [4, 5] and trained['open_loop'] is False  # start 1 succeeds on the machine only
@@ -349,6 +354,9 @@ def test_chunks_run_by_hand_collect_into_the_campaign_table_each_start_once(tmp_
     assert '| cold | p final | as trained | 3/10 (30 %) | 1/5 (20 %) | -10 | 5/5 (100 %) | +70 | fail | 4/5 |' in text
     (tmp_path / 'c' / 'stray').mkdir()
     with pytest.raises(SystemExit, match='stray: expected VARIANT'):
+        campaign.collect_chunks([f'p={tmp_path / "c"}'])
+    (tmp_path / 'c' / 'stray').rename(tmp_path / 'c' / 'single-adapted_machine_worn_1000005')
+    with pytest.raises(SystemExit, match="variant 'single-adapted': expected VARIANT or VARIANT-decoded"):
         campaign.collect_chunks([f'p={tmp_path / "c"}'])
     with pytest.raises(SystemExit, match='POLICY=DIR'):
         campaign.collect_chunks([str(tmp_path / 'c')])
