@@ -12,7 +12,8 @@ in points, how many starts agree (both succeed or both fail), the final tip erro
 their paired differences, the mean episode length and the mean steps until the task was done (``done_step``, over
 the starts both sides succeeded on; outputs recorded before it show the length alone), and the episodes near a
 tolerance (``exact.operators.criteria.margin``, from each episode's final tip error and dumped volume, so older
-outputs without margins count too). A start run twice in a group is an error (naming both folders), and so is a
+outputs without margins count too). A row whose machine runs were decoded for a fitted model (``exact eval
+--machine-model``) is paired with the predictions decoded the same way (``exact pretest --adapt``: 'fitted_adapted'). A start run twice in a group is an error (naming both folders), and so is a
 start one side lacks: nothing is silently left out. Writes OUT/pairs.json and OUT/pairs.md; prints the table.
 """
 
@@ -28,21 +29,24 @@ from typing import Any
 from exact.operators.criteria import margin
 from exact.policy.eval.metrics import wilson_interval
 
-#: The result file of each kind of output folder and where its episodes are
+#: The result file of each kind of output folder and where its episodes are; a machine run decoded for a fitted
+#: model (``exact eval --machine-model``) pairs with the prediction decoded the same way (``exact pretest --adapt``)
 SOURCES = {'eval_metrics.json': ('closed_loop', 'rows', 'act'), 'pretest.json': ('closed_loop', 'fitted')}
+ADAPTED = ('closed_loop', 'fitted_adapted')
 
 
 class PairError(ValueError):
     """Folders that cannot be paired (named in the message)."""
 
 
-def episodes(folder: Path) -> dict[int, dict[str, Any]]:
-    """The closed-loop episodes of one ``exact eval`` (row 'act') or ``exact pretest`` (row 'fitted') folder, by
-    start seed."""
+def episodes(folder: Path, decoded: bool = False) -> dict[int, dict[str, Any]]:
+    """The closed-loop episodes of one ``exact eval`` (row 'act') or ``exact pretest`` (row 'fitted', or
+    'fitted_adapted' when ``decoded``) folder, by start seed."""
     for name, keys in SOURCES.items():
         path = folder / name
         if path.is_file():
             data = json.loads(path.read_text())
+            keys = ADAPTED if decoded and name == 'pretest.json' else keys
             try:
                 task = data['task']
                 for k in keys:
@@ -54,15 +58,31 @@ def episodes(folder: Path) -> dict[int, dict[str, Any]]:
                                            'margin': margin(task, tip, e['dumped_m3'])}
                 return out
             except (KeyError, TypeError) as exc:
-                raise PairError(f'{path}: no closed-loop episodes at {"/".join(keys)} ({exc})') from exc
+                hint = ' (the machine ran decoded for a fitted model: run exact pretest --adapt)' if decoded else ''
+                raise PairError(f'{path}: no closed-loop episodes at {"/".join(keys)} ({exc}){hint}') from exc
     raise PairError(f'{folder}: neither {" nor ".join(SOURCES)} (not an exact eval or exact pretest output)')
 
 
-def gather(folders: list[Path]) -> dict[int, dict[str, Any]]:
+def machine_decoded(folders: list[Path]) -> bool:
+    """Whether the machine's runs were decoded for a fitted model (``machine_decoding`` in eval_metrics.json); the
+    folders of one row must agree."""
+    flags = {}
+    for folder in folders:
+        path = folder / 'eval_metrics.json'
+        if path.is_file():
+            flags[folder] = bool(json.loads(path.read_text()).get('machine_decoding'))
+    if len(set(flags.values())) > 1:
+        raise PairError('machine runs decoded for a fitted model and as trained in one row: decoded '
+                        f'{_few([str(f) for f, d in flags.items() if d])}, as trained '
+                        f'{_few([str(f) for f, d in flags.items() if not d])}')
+    return any(flags.values())
+
+
+def gather(folders: list[Path], decoded: bool = False) -> dict[int, dict[str, Any]]:
     """The episodes of several folders by seed; a seed in two of them is an error."""
     out: dict[int, dict[str, Any]] = {}
     for folder in folders:
-        for seed, ep in episodes(folder).items():
+        for seed, ep in episodes(folder, decoded).items():
             if seed in out:
                 raise PairError(f'start {seed} is in both {out[seed]["folder"]} and {folder}')
             out[seed] = ep
@@ -80,13 +100,15 @@ def _sd(values: list[float]) -> float:
     return math.sqrt(sum((v - m) ** 2 for v in vals) / (len(vals) - 1)) if len(vals) > 1 else math.nan
 
 
-def _few(seeds: list[int]) -> str:
+def _few(seeds: list[Any]) -> str:
     return str(seeds[:5])[:-1] + (', ...]' if len(seeds) > 5 else ']')
 
 
 def pair_row(name: str, machine: list[Path], predicted: list[Path], band: float = 0.1) -> dict[str, Any]:
-    """One row: the machine's episodes against the prediction's, start by start."""
-    m, p = gather(machine), gather(predicted)
+    """One row: the machine's episodes against the prediction's, start by start (decoded for the fitted model on
+    both sides when the machine's runs were)."""
+    decoded = machine_decoded(machine)
+    m, p = gather(machine), gather(predicted, decoded)
     if set(m) != set(p):
         only_m, only_p = sorted(set(m) - set(p)), sorted(set(p) - set(m))
         raise PairError(f'{name}: starts not on both sides (machine only: {_few(only_m)}; prediction only: '
@@ -108,7 +130,8 @@ def pair_row(name: str, machine: list[Path], predicted: list[Path], band: float 
 
     diff = [p[s]['tip_error_m'] - m[s]['tip_error_m'] for s in seeds]
     dumped = [p[s]['dumped_m3'] - m[s]['dumped_m3'] for s in seeds]
-    row = {'row': name, 'starts': n, 'seeds': [seeds[0], seeds[-1]] if seeds else [], 'machine': side(m),
+    row = {'row': name, 'starts': n, 'seeds': [seeds[0], seeds[-1]] if seeds else [], 'decoded': decoded,
+           'machine': side(m),
            'predicted': side(p), 'agree': sum(bool(m[s]['success']) == bool(p[s]['success']) for s in seeds),
            'tip_error_diff_mean_m': _mean(diff), 'tip_error_diff_sd_m': _sd(diff),
            'dumped_diff_mean_m3': _mean(dumped), 'dumped_diff_sd_m3': _sd(dumped), 'band': band,

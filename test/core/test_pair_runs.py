@@ -52,6 +52,33 @@ def test_chunks_pair_by_seed_with_gap_agreement_and_near_tolerance(tmp_path, cap
     assert json.loads((out / 'pairs.json').read_text())[0]['agree'] == 1
 
 
+def test_machine_runs_decoded_for_a_fitted_model_pair_with_the_adapted_prediction(tmp_path):
+    """exact eval --machine-model on the machine pairs with exact pretest --adapt's 'fitted_adapted' row, not its
+    as-trained 'fitted' row; a row mixing decoded and as-trained machine runs, or a prediction without the adapted
+    row, is an error naming the folders."""
+    m = _write(tmp_path / 'm', 'eval', [_episode(1, 0.2), _episode(2, 0.25)])
+    data = json.loads((m / 'eval_metrics.json').read_text())
+    (m / 'eval_metrics.json').write_text(json.dumps({**data, 'machine_decoding': {'machine_model': 'fitted.yaml'}}))
+    p = tmp_path / 'p'
+    p.mkdir()
+    (p / 'pretest.json').write_text(json.dumps({'task': 'dig_dump_return', 'closed_loop': {
+        'fitted': {'episodes_detail': [_episode(1, 0.9), _episode(2, 0.9)]},  # as trained: stalled far away
+        'fitted_adapted': {'episodes_detail': [_episode(1, 0.21), _episode(2, 0.35)]}}}))
+    row = pair_runs.pair_row('worn decoded', [m], [p])
+    assert row['decoded'] and row['predicted']['successes'] == 1 and row['agree'] == 1
+    assert row['tip_error_diff_mean_m'] == pytest.approx((0.01 + 0.10) / 2)
+    plain = _write(tmp_path / 'plain', 'eval', [_episode(3, 0.2)])
+    with pytest.raises(pair_runs.PairError, match=r'decoded for a fitted model and as trained in one row: decoded '
+                                                  r"\[.*/m'\], as trained \[.*/plain'\]"):
+        pair_runs.pair_row('mixed', [m, plain], [p])
+    unadapted = _write(tmp_path / 'unadapted', 'pretest', [_episode(1, 0.2), _episode(2, 0.2)])
+    with pytest.raises(pair_runs.PairError, match='unadapted/pretest.json: no closed-loop episodes at '
+                                                  'closed_loop/fitted_adapted .*run exact pretest --adapt'):
+        pair_runs.pair_row('worn decoded', [m], [unadapted])
+    assert not pair_runs.pair_row('as trained', [plain], [_write(tmp_path / 'p3', 'pretest', [_episode(3, 0.3)])])[
+        'decoded']
+
+
 def test_missing_or_doubled_starts_and_bad_folders_are_named(tmp_path, capsys):
     m = _write(tmp_path / 'm', 'eval', [_episode(1, 0.2), _episode(2, 0.2)])
     p = _write(tmp_path / 'p', 'pretest', [_episode(1, 0.2)])
