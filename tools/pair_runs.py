@@ -13,8 +13,9 @@ their paired differences, the mean episode length and the mean steps until the t
 the starts both sides succeeded on; outputs recorded before it show the length alone), and the episodes near a
 tolerance (``exact.operators.criteria.margin``, from each episode's final tip error and dumped volume, so older
 outputs without margins count too). A row whose machine runs were decoded for a fitted model (``exact eval
---machine-model``) is paired with the predictions decoded the same way (``exact pretest --adapt``: 'fitted_adapted'). A start run twice in a group is an error (naming both folders), and so is a
-start one side lacks: nothing is silently left out. Writes OUT/pairs.json and OUT/pairs.md; prints the table.
+--machine-model``) is paired with the predictions decoded the same way (``exact pretest --adapt``: their
+'fitted_adapted' row). A start run twice in a group is an error (naming both folders), and so is a start one side
+lacks: nothing is silently left out. Writes OUT/pairs.json and OUT/pairs.md; prints the table.
 """
 
 from __future__ import annotations
