@@ -43,7 +43,9 @@ def test_bag_through_policy_and_sim_matches_offline_protocol(tmp_path):
             ros.executor.add_node(n)
             ros.nodes.append(n)
         watcher = ros.node('watcher')
-        watcher.create_subscription(JointState, schema.JOINT_STATES, lambda m: joints.append(joint_positions(m)), 10)
+        # a history deeper than the run: on a busy machine a depth of 10 lost states before the watcher read them
+        watcher.create_subscription(JointState, schema.JOINT_STATES, lambda m: joints.append(joint_positions(m)),
+                                    4 * STEPS)
         ros.spin_until(lambda: len(joints) >= STEPS, 60, f'{STEPS} lockstep joint states')
         assert policy.counters['stale_steps'] == 0 and sim.rejected == 0
     q_ros = np.asarray(joints[:STEPS])
