@@ -122,3 +122,47 @@ def test_a_bad_parameter_at_start_is_still_exit_1():
                        env={**os.environ, 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'})
     assert r.returncode == 1
     assert 'start failed: parameter checkpoint: give the policy checkpoint file' in r.stderr
+
+
+def test_sigint_raises_only_while_a_node_is_built(monkeypatch):
+    """rclpy calls the Python handler when it likes (CI saw it run while a failed start was being handled)."""
+    import signal as _signal
+
+    from exact_ros import node_main
+    monkeypatch.setattr(node_main, 'SIGNALS', [])
+    node_main._note(_signal.SIGINT, None)  # outside build: noted, nothing raised
+    assert node_main.SIGNALS == [_signal.SIGINT]
+
+    def loading():
+        node_main._note(_signal.SIGINT, None)  # as if the signal landed while the policy loads
+        raise AssertionError('not interrupted')
+
+    node, exc = node_main.build(loading)
+    assert node is None and isinstance(exc, KeyboardInterrupt)
+    assert node_main.stopped_while_starting(exc)
+    node_main._note(_signal.SIGINT, None)  # after build: noted again, still nothing raised
+    assert node_main.SIGNALS == [_signal.SIGINT] * 3
+    assert node_main.build(lambda: 'built') == ('built', None)
+    bad, err = node_main.build(lambda: int('x'))
+    assert bad is None and isinstance(err, ValueError)
+
+
+def test_a_sigint_after_a_failed_start_keeps_the_exit_code():
+    """The signal arriving late, after run_node returned 1: the process still exits 1, not with a traceback."""
+    script = textwrap.dedent('''
+        import os, signal, sys, time
+        from exact_ros.node_main import run_node
+
+        def factory():
+            raise ValueError('parameter checkpoint: give the policy checkpoint file')
+
+        rc = run_node(factory, 'late_signal')
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.5)
+        print('still here', flush=True)
+        sys.exit(rc)
+    ''')
+    r = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True, timeout=60,
+                       env={**os.environ, 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'})
+    assert r.returncode == 1, r.stdout + r.stderr
+    assert 'still here' in r.stdout and 'KeyboardInterrupt' not in r.stderr, r.stderr

@@ -20,12 +20,21 @@ from rclpy.node import Node
 
 #: the signals this process has received (SIGINT/SIGTERM), noted by :func:`init`'s handlers
 SIGNALS: list[int] = []
+#: True only while :func:`build` runs a node's factory: the one place SIGINT raises ``KeyboardInterrupt``
+_INTERRUPTIBLE = False
 
 
 def _note(signum, frame) -> None:
+    """Note the signal; SIGINT raises ``KeyboardInterrupt`` (Python's default) only inside :func:`build`.
+
+    rclpy's own handler shuts the context down from a thread of its own and calls this one when it likes: a CI run
+    saw it run after the factory had already failed on the shut-down context, in the middle of the error's
+    handling, so a ``KeyboardInterrupt`` raised there escaped as a traceback (exit -2). Everywhere else the context
+    shutdown ends the spin (``ExternalShutdownException``), as for SIGTERM.
+    """
     SIGNALS.append(signum)
-    if signum == signal.SIGINT:
-        raise KeyboardInterrupt  # Python's default for SIGINT; rclpy's handler shuts the context down beside it
+    if signum == signal.SIGINT and _INTERRUPTIBLE:
+        raise KeyboardInterrupt
 
 
 def init(args=None) -> None:
@@ -66,6 +75,33 @@ def try_shutdown() -> None:
             raise
 
 
+def build(factory: Callable[[], object]) -> tuple[object | None, BaseException | None]:
+    """``(factory(), None)``, or ``(None, error)`` when it raised; SIGINT interrupts it as Python's default does.
+
+    A ``KeyboardInterrupt`` is the error when SIGINT arrived while the factory ran (a policy loading); once this
+    returns, no signal raises again (see :func:`_note`), so the caller handles the error without a second one
+    arriving in the middle of it.
+    """
+    global _INTERRUPTIBLE
+    _INTERRUPTIBLE = True
+    try:
+        try:
+            return factory(), None
+        finally:
+            _INTERRUPTIBLE = False
+    except BaseException as exc:  # noqa: BLE001 - KeyboardInterrupt too (it may even land in the finally above)
+        _INTERRUPTIBLE = False
+        return None, exc
+
+
+def stopped_while_starting(exc: BaseException) -> bool:
+    """True for a :func:`build` error that is a signal, not a failure: the ``KeyboardInterrupt``, or a shutdown race.
+
+    Ask before :func:`try_shutdown` (after it, nothing is ``rclpy.ok()``).
+    """
+    return isinstance(exc, KeyboardInterrupt) or shutdown_race(exc)
+
+
 def autostart(node: Node) -> bool:
     """Configure and activate ``node`` if it is a lifecycle node with a true ``autostart`` parameter.
 
@@ -92,19 +128,15 @@ def run_node(factory: Callable[[], Node], name: str, args=None, startup_errors: 
     """
     init(args)
     log = rclpy.logging.get_logger(name)
-    try:
-        node = factory()
-    except KeyboardInterrupt:
+    node, exc = build(factory)
+    if exc is not None:
+        stopped = stopped_while_starting(exc)
         try_shutdown()
-        return 0  # stopped while starting
-    except Exception as exc:  # noqa: BLE001 - a startup error, or a signal during the start
-        raced = shutdown_race(exc)
-        try_shutdown()
-        if raced:
+        if stopped:
             log.info(f'stopped while starting ({type(exc).__name__}: {exc})')
             return 0
         if not isinstance(exc, startup_errors):
-            raise
+            raise exc
         log.error(f'start failed: {exc}')
         return 1
     try:
@@ -127,8 +159,6 @@ def _close(node: Node, on_exit: Callable[[Node], None] | None, log) -> None:
             continue
         try:
             step(node)
-        except KeyboardInterrupt:
-            pass  # a second SIGINT while closing
         except Exception as exc:  # noqa: BLE001 - see shutdown_race
             if not shutting_down():
                 raise

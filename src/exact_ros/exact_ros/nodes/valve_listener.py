@@ -9,7 +9,7 @@ from rclpy.node import Node
 
 from exact_msgs.msg import ValveCommand
 from exact_ros.convert import from_time, valve_values
-from exact_ros.node_main import init, try_shutdown
+from exact_ros.node_main import build, init, stopped_while_starting, try_shutdown
 
 
 class ValveListener(Node):
@@ -36,7 +36,13 @@ class ValveListener(Node):
 
 def main(args=None) -> None:
     init(args)
-    node = ValveListener()
+    node, exc = build(ValveListener)
+    if exc is not None:
+        stopped = stopped_while_starting(exc)
+        try_shutdown()
+        if stopped:
+            return
+        raise exc
     try:
         while rclpy.ok() and not node.done:
             rclpy.spin_once(node, timeout_sec=0.5)
