@@ -166,3 +166,21 @@ def test_a_sigint_after_a_failed_start_keeps_the_exit_code():
                        env={**os.environ, 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'})
     assert r.returncode == 1, r.stdout + r.stderr
     assert 'still here' in r.stdout and 'KeyboardInterrupt' not in r.stderr, r.stderr
+
+
+def test_a_bug_in_the_factory_is_raised_with_its_traceback():
+    """Not one of the startup errors and no signal: a bug, raised (exit 1 by Python), not logged as bad input."""
+    script = textwrap.dedent('''
+        import sys
+        from exact_ros.node_main import run_node
+
+        def factory():
+            raise RuntimeError('a bug while building')
+
+        sys.exit(run_node(factory, 'buggy'))
+    ''')
+    r = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True, timeout=60,
+                       env={**os.environ, 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'})
+    assert r.returncode == 1, r.stdout + r.stderr
+    assert 'Traceback' in r.stderr and 'RuntimeError: a bug while building' in r.stderr, r.stderr
+    assert 'start failed' not in r.stderr and 'stopped while starting' not in r.stderr, r.stderr

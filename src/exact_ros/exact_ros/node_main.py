@@ -102,6 +102,27 @@ def stopped_while_starting(exc: BaseException) -> bool:
     return isinstance(exc, KeyboardInterrupt) or shutdown_race(exc)
 
 
+def start(factory: Callable[[], object], log, startup_errors: tuple = (ValueError, OSError)
+          ) -> tuple[object | None, int | None]:
+    """:func:`build` the node: ``(node, None)``, or ``(None, exit code)`` with the context shut down.
+
+    0 when a signal stopped the start (logged as info), 1 for one of ``startup_errors`` (logged as
+    ``start failed: ...``); any other error is raised: a bug, not bad input.
+    """
+    node, exc = build(factory)
+    if exc is None:
+        return node, None
+    stopped = stopped_while_starting(exc)
+    try_shutdown()
+    if stopped:
+        log.info(f'stopped while starting ({type(exc).__name__}: {exc})')
+        return None, 0
+    if not isinstance(exc, startup_errors):
+        raise exc
+    log.error(f'start failed: {exc}')
+    return None, 1
+
+
 def autostart(node: Node) -> bool:
     """Configure and activate ``node`` if it is a lifecycle node with a true ``autostart`` parameter.
 
@@ -128,17 +149,9 @@ def run_node(factory: Callable[[], Node], name: str, args=None, startup_errors: 
     """
     init(args)
     log = rclpy.logging.get_logger(name)
-    node, exc = build(factory)
-    if exc is not None:
-        stopped = stopped_while_starting(exc)
-        try_shutdown()
-        if stopped:
-            log.info(f'stopped while starting ({type(exc).__name__}: {exc})')
-            return 0
-        if not isinstance(exc, startup_errors):
-            raise exc
-        log.error(f'start failed: {exc}')
-        return 1
+    node, rc = start(factory, log, startup_errors)
+    if node is None:
+        return rc
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -29,7 +29,7 @@ from rosgraph_msgs.msg import Clock
 from exact.data.bagio import BagError
 from exact.io.rawbag import TIMINGS, Playback
 from exact_ros.convert import message_class, to_time
-from exact_ros.node_main import build, init, shutdown_race, stopped_while_starting, try_shutdown
+from exact_ros.node_main import init, shutdown_race, start, try_shutdown
 
 #: (name, default, description with units, dynamic typing: an empty-list default). All read-only.
 PARAMETERS: tuple[tuple[str, object, str, bool], ...] = (
@@ -132,16 +132,9 @@ class BagPlayer(Node):
 def main(args=None) -> int:
     init(args)
     log = rclpy.logging.get_logger('bag_player')
-    node, exc = build(BagPlayer)
-    if exc is not None:
-        stopped = stopped_while_starting(exc)
-        try_shutdown()
-        if stopped:
-            return 0
-        if not isinstance(exc, (ValueError, BagError)):
-            raise exc
-        log.error(str(exc))
-        return 1
+    node, rc = start(BagPlayer, log, (ValueError, BagError))
+    if node is None:
+        return rc
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     rc = 0

@@ -45,7 +45,7 @@ from exact.bridge.canlog import LOG_SUFFIXES
 from exact.bridge.limits import SafetyLimits, load_limits, narrow
 from exact_msgs.msg import BridgeStatus, ValveCommand
 from exact_ros.convert import bridge_diagnostics, bridge_status_msg, from_time, valve_msg, valve_values
-from exact_ros.node_main import autostart, build, init, shutdown_race, stopped_while_starting, try_shutdown
+from exact_ros.node_main import autostart, init, shutdown_race, start, try_shutdown
 
 SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
 #: (name, default, description with units). All read-only. Safety values: 0 / [] = the commissioned limit.
@@ -355,16 +355,10 @@ class CanBridge(LifecycleNode):
 
 def main(args=None) -> int:
     init(args)
-    node, exc = build(CanBridge)
-    if exc is not None:
-        stopped = stopped_while_starting(exc)
-        try_shutdown()
-        if stopped:  # SIGINT/SIGTERM while starting: no bus was opened, nothing to send
-            return 0
-        if not isinstance(exc, Exception):
-            raise exc
-        rclpy.logging.get_logger('can_bridge').error(f'start failed: {exc}')  # a bad commissioning file: which
-        return 1
+    # a bad commissioning file: say which, exit 1; a signal while starting: no bus was opened, exit 0
+    node, rc = start(CanBridge, rclpy.logging.get_logger('can_bridge'), (Exception,))
+    if node is None:
+        return rc
     rc = 0
     try:
         if not autostart(node):

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import rclpy
+import rclpy.logging
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from exact_msgs.msg import ValveCommand
 from exact_ros.convert import from_time, valve_values
-from exact_ros.node_main import build, init, stopped_while_starting, try_shutdown
+from exact_ros.node_main import init, start, try_shutdown
 
 
 class ValveListener(Node):
@@ -36,13 +37,9 @@ class ValveListener(Node):
 
 def main(args=None) -> None:
     init(args)
-    node, exc = build(ValveListener)
-    if exc is not None:
-        stopped = stopped_while_starting(exc)
-        try_shutdown()
-        if stopped:
-            return
-        raise exc
+    node, _ = start(ValveListener, rclpy.logging.get_logger('valve_listener'), ())
+    if node is None:
+        return
     try:
         while rclpy.ok() and not node.done:
             rclpy.spin_once(node, timeout_sec=0.5)
