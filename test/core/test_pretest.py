@@ -27,6 +27,8 @@ from exact.policy.pretest.pretest import (
     excitation_advice,
     failure_mode,
     format_result,
+    loose_parameters,
+    loose_text,
     pretest,
     spread_text,
     spread_verdict,
@@ -376,3 +378,26 @@ def test_a_joint_target_policy_gets_one_open_loop_row_without_a_valve_model(setu
     assert list(r['open_loop']) == ['targets'] and r['open_loop']['targets']['valve_model'] is None
     assert r['config']['execution'] == 'ensemble:m=0.01' and r['closed_loop']['fitted']['episodes'] == 1
     assert 'joint targets followed as given' in (tmp_path / 'out' / 'report.html').read_text()
+
+
+def test_loose_parameters_are_the_ones_the_jackknife_moves_by_their_own_size():
+    """Campaign 15's 120 s fit of `new`: the swing never saturated in two of the fit episodes, and its top speed
+    came out 0.97 +- 1.3 rad/s; a payload gain near zero with a large relative error on a wide range is no news."""
+    params = {'saturation.swing.max_speed': {'value': 0.9725, 'std': 1.31, 'bounds': [0.001, 20.0]},
+              'saturation.boom.max_speed': {'value': 0.5942, 'std': 0.0058, 'bounds': [0.001, 20.0]},
+              'payload.swing.k_neg': {'value': -0.00054, 'std': 0.0207, 'bounds': [-1.0, 10.0]},
+              'base.swing.b': {'value': 0.12, 'std': 0.09, 'bounds': [None, None]},  # unbounded (inf in JSON)
+              'asymmetry.swing.gain_neg': {'value': 1.0, 'std': 0.0, 'bounds': [0.0, 5.0]}}
+    assert loose_parameters(params) == ['saturation.swing.max_speed', 'base.swing.b']
+    text = loose_text({'parameters': params})
+    assert text.startswith('saturation.swing.max_speed 0.973 +- 1.3, base.swing.b 0.12 +- 0.09')
+    assert 'payload' not in text
+    assert loose_text({'parameters': {k: params[k] for k in ('saturation.boom.max_speed',)}}) == ''
+    assert loose_text({}) == ''  # no --spread: nothing said
+    # the spread sentence names the steps to the task done on each model: the count can hold while the time does not
+    closed = {'fitted': {'successes': 5, 'episodes': 5, 'mean_done_step': 191.4},
+              'spread_0': {'successes': 5, 'mean_done_step': 194.8}, 'spread_1': {'successes': 5, 'mean_done_step':
+                                                                                    792.6}}
+    v = spread_verdict(closed, [{'without': 'a'}, {'without': 'b'}], 0.7)
+    assert v['done_steps'] == [191.4, 194.8, 792.6]
+    assert 'steps to the task done 195, 793 (fitted: 191)' in spread_text({'episodes': 5, 'model_spread': v})

@@ -94,6 +94,12 @@ NEAR_TOLERANCE_EXCITATION_S = 300.0
 SKIPPABLE = ('fitted_adapted', 'eq1', 'machine', 'machine_adapted')
 #: Name prefix of the closed-loop rows on the jackknife models (``spread_0``, ``spread_1``, ...).
 SPREAD_ROW = 'spread'
+#: A fitted parameter is loose (``loose_parameters``) when its jackknife standard error is at least this share of
+#: its value (dropping one fit episode then moves it by about its own size) and, for a bounded parameter, at least
+#: ``LOOSE_RANGE_SHARE`` of its range: the second keeps out the near-zero terms of an effect the machine lacks
+#: (a payload gain of 0.001 +- 0.007 on [-1, 10], a sensor noise of 0.0005 +- 0.0003 on [0, 1]) that change nothing.
+LOOSE_RATIO = 0.5
+LOOSE_RANGE_SHARE = 0.01
 #: Failure modes (``failure_mode``) and what each means.
 MODES: dict[str, str] = {
     'success': 'met the task criterion',
@@ -312,14 +318,16 @@ def jackknife_models(ds: Any, spec: str, fitted: Path, out: Path, progress: bool
 
 def parameter_spread(fitted: Path, spread: Sequence[dict]) -> dict[str, dict[str, float]]:
     """Each fitted parameter with its jackknife standard error (the RMS of the jackknife models' deviations from
-    it; a deviation clipped at a bound counts as clipped): {name: {value, std}}."""
+    it; a deviation clipped at a bound counts as clipped): {name: {value, std, bounds}}."""
     from exact.hydraulics import load_model
 
     full = load_model(fitted)
     names = full.param_names()
     dev = np.array([load_model(m['file']).get_params(names) for m in spread]) - full.get_params(names)
     std = np.sqrt(np.mean(dev ** 2, axis=0))
-    return {n: {'value': float(v), 'std': float(e)} for n, v, e in zip(names, full.get_params(names), std)}
+    lo, hi = full.param_bounds(names)
+    return {n: {'value': float(v), 'std': float(e), 'bounds': [float(a), float(b)]}
+            for n, v, e, a, b in zip(names, full.get_params(names), std, lo, hi)}
 
 
 def spread_verdict(closed: dict[str, dict], spread: Sequence[dict], threshold: float) -> dict[str, Any]:
@@ -331,8 +339,38 @@ def spread_verdict(closed: dict[str, dict], spread: Sequence[dict], threshold: f
     n = closed['fitted']['episodes']
     counts = [closed['fitted']['successes'], *(closed[r]['successes'] for r in rows)]
     decisions = sorted({decide(k, n, threshold)['decision'] for k in counts})
+    done = [closed[r].get('mean_done_step') for r in ('fitted', *rows)]  # None/NaN: no success on that model
     return {'models': len(rows), 'without': [m['without'] for m in spread], 'counts': counts,
-            'count_range': [min(counts), max(counts)], 'decisions': decisions, 'fragile': len(decisions) > 1}
+            'count_range': [min(counts), max(counts)], 'decisions': decisions, 'fragile': len(decisions) > 1,
+            'done_steps': [None if d is None or math.isnan(d) else float(d) for d in done]}
+
+
+def loose_parameters(parameters: dict[str, dict[str, Any]]) -> list[str]:
+    """The fitted parameters the measurements hardly determine (``LOOSE_RATIO``, ``LOOSE_RANGE_SHARE``; from
+    ``parameter_spread``), loosest first. A joint that never reached its top speed in the excitation leaves its
+    ``max_speed`` loose, for one (campaign 15: swing 0.97 +- 1.3 rad/s from 120 s of `new`)."""
+    rel = {}
+    for name, p in parameters.items():
+        value, std = abs(p['value']), p['std']
+        lo, hi = p.get('bounds') or (None, None)  # an unbounded side: inf, None once in JSON
+        bounded = all(b is not None and math.isfinite(b) for b in (lo, hi))
+        wide = not bounded or std >= LOOSE_RANGE_SHARE * (hi - lo)
+        if value > 0 and std >= LOOSE_RATIO * value and wide:
+            rel[name] = std / value
+    return sorted(rel, key=rel.get, reverse=True)
+
+
+def loose_text(result: dict[str, Any]) -> str:
+    """One sentence on ``loose_parameters`` (empty without ``--spread`` or when none is loose)."""
+    params = result.get('parameters') or {}
+    loose = loose_parameters(params)
+    if not loose:
+        return ''
+    named = ', '.join(f'{n} {params[n]["value"]:.3g} +- {params[n]["std"]:.2g}' for n in loose[:4])
+    more = f' and {len(loose) - 4} more' if len(loose) > 4 else ''
+    return (f'{named}{more} (jackknife standard error at least {LOOSE_RATIO:.0%} of the value): the bags hardly '
+            'determine them; record excitation that drives those joints through them (a top speed needs the '
+            'joint saturated) before trusting a prediction that depends on them')
 
 
 def spread_text(v: dict[str, Any]) -> str:
@@ -344,8 +382,13 @@ def spread_text(v: dict[str, Any]) -> str:
     counts = ', '.join(str(k) for k in ms['counts'][1:])
     text = (f'on the {ms["models"]} jackknife models (the fit repeated without each fit episode) the count is '
             f'{counts} of {v["episodes"]} (fitted: {ms["counts"][0]}), range {lo}-{hi}')
-    return text + (f': the decision could be {" or ".join(ms["decisions"])}' if ms['fragile']
-                   else f': every one {ms["decisions"][0]}')
+    text += (f': the decision could be {" or ".join(ms["decisions"])}' if ms['fragile']
+             else f': every one {ms["decisions"][0]}')
+    done = ms.get('done_steps') or []
+    if len(done) > 1 and done[0] is not None:
+        others = ', '.join('-' if d is None else f'{d:.0f}' for d in done[1:])
+        text += f'; steps to the task done {others} (fitted: {done[0]:.0f})'
+    return text
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -639,6 +682,8 @@ def format_result(result: dict[str, Any]) -> str:
         lines.append('MORE EXCITATION: ' + excitation_advice(result))
     if spread_text(v):
         lines.append('MODEL UNCERTAINTY: ' + spread_text(v))
+    if loose_text(result):
+        lines.append('LOOSE PARAMETERS: ' + loose_text(result))
     lines.append(f'wrote {result["files"].get("report", "")} and {result["files"]["result"]}')
     return '\n'.join(lines)
 
@@ -649,9 +694,9 @@ def excitation_seconds(summary: dict[str, Any]) -> float:
     return float(n) * float(summary.get('dt', 0.1)) if n else math.nan
 
 
-__all__ = ['AUTO', 'EQ1_SPEC', 'FORMAT', 'MODES', 'NEAR_TOLERANCE_EXCITATION_S', 'STANDARD_SPEC', 'PretestConfig',
-           'SPREAD_ROW', 'Timings', 'closed_loop_rows', 'decide', 'excitation_advice', 'excitation_seconds',
-           'failure_mode', 'final_spec', 'fit_machine', 'format_result', 'fragility', 'fragility_text',
-           'heldout_rmse', 'jackknife_models', 'load_measurements', 'open_loop', 'parameter_spread', 'pretest',
-           'run_closed_loop',
+__all__ = ['AUTO', 'EQ1_SPEC', 'FORMAT', 'LOOSE_RANGE_SHARE', 'LOOSE_RATIO', 'MODES', 'NEAR_TOLERANCE_EXCITATION_S',
+           'STANDARD_SPEC', 'PretestConfig', 'SPREAD_ROW', 'Timings', 'closed_loop_rows', 'decide',
+           'excitation_advice', 'excitation_seconds', 'failure_mode', 'final_spec', 'fit_machine', 'format_result',
+           'fragility', 'fragility_text', 'heldout_rmse', 'jackknife_models', 'load_measurements',
+           'loose_parameters', 'loose_text', 'open_loop', 'parameter_spread', 'pretest', 'run_closed_loop',
            'spread_text', 'spread_verdict']

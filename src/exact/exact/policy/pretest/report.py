@@ -12,7 +12,7 @@ from typing import Any
 from exact.constants import JOINT_NAMES
 from exact.policy.eval import report as eval_report
 from exact.policy.eval.report import _fmt, _img, _table_html
-from exact.policy.pretest.pretest import excitation_advice, fragility_text, spread_text
+from exact.policy.pretest.pretest import excitation_advice, fragility_text, loose_text, spread_text
 from exact.workbench.htmlreport import _CSS
 
 _DECISION_CLASS = {'go': 'ok', 'no-go': 'bad', 'undecided': 'warn'}
@@ -36,6 +36,8 @@ def _verdict_html(r: dict[str, Any]) -> list[str]:
     if spread_text(v):
         cls = 'bad' if v['model_spread']['fragile'] else ''
         parts.append(f'<p class="near {cls}">Model uncertainty: {html.escape(spread_text(v))}.</p>')
+    if loose_text(r):
+        parts.append(f'<p class="near bad">Loose parameters: {html.escape(loose_text(r))}.</p>')
     if 'adapted' in v:
         a = v['adapted']
         parts.append(f'<p>Decoded for the fitted model: <span class="{_DECISION_CLASS[a["decision"]]}">'
