@@ -61,10 +61,29 @@ SCRIPT = textwrap.dedent('''
 ''')
 
 
-def run(mode: str, sig: str = 'SIGINT') -> subprocess.CompletedProcess:
+def run_script(script: str, *argv: str) -> subprocess.CompletedProcess:
+    """``script`` (dedented) in a fresh interpreter, DDS on this machine only."""
     env = {**os.environ, 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
-    return subprocess.run([sys.executable, '-c', SCRIPT, mode, sig], capture_output=True, text=True, timeout=60,
-                          env=env)
+    return subprocess.run([sys.executable, '-c', textwrap.dedent(script), *argv], capture_output=True, text=True,
+                          timeout=60, env=env)
+
+
+def run(mode: str, sig: str = 'SIGINT') -> subprocess.CompletedProcess:
+    return run_script(SCRIPT, mode, sig)
+
+
+def run_failing_factory(error: str, after: str = 'sys.exit(rc)') -> subprocess.CompletedProcess:
+    """``run_node`` on a factory that raises ``error`` (Python source), then ``after`` with its exit code ``rc``."""
+    return run_script(f'''
+import os, signal, sys, time
+from exact_ros.node_main import run_node
+
+def factory():
+    raise {error}
+
+rc = run_node(factory, 'failing')
+{after}
+''')
 
 
 @pytest.mark.parametrize('sig', ['SIGINT', 'SIGTERM'])
@@ -103,23 +122,12 @@ def test_a_signal_while_the_node_is_built_exits_cleanly(sig):
 
         sys.exit(run_node(factory, 'early'))
     ''')
-    r = subprocess.run([sys.executable, '-c', script, sig], capture_output=True, text=True, timeout=60,
-                       env={**os.environ, 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'})
+    r = run_script(script, sig)
     assert r.returncode == 0, r.stdout + r.stderr
 
 
 def test_a_bad_parameter_at_start_is_still_exit_1():
-    script = textwrap.dedent('''
-        import sys
-        from exact_ros.node_main import run_node
-
-        def factory():
-            raise ValueError('parameter checkpoint: give the policy checkpoint file')
-
-        sys.exit(run_node(factory, 'bad'))
-    ''')
-    r = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True, timeout=60,
-                       env={**os.environ, 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'})
+    r = run_failing_factory("ValueError('parameter checkpoint: give the policy checkpoint file')")
     assert r.returncode == 1
     assert 'start failed: parameter checkpoint: give the policy checkpoint file' in r.stderr
 
@@ -149,38 +157,16 @@ def test_sigint_raises_only_while_a_node_is_built(monkeypatch):
 
 def test_a_sigint_after_a_failed_start_keeps_the_exit_code():
     """The signal arriving late, after run_node returned 1: the process still exits 1, not with a traceback."""
-    script = textwrap.dedent('''
-        import os, signal, sys, time
-        from exact_ros.node_main import run_node
-
-        def factory():
-            raise ValueError('parameter checkpoint: give the policy checkpoint file')
-
-        rc = run_node(factory, 'late_signal')
-        os.kill(os.getpid(), signal.SIGINT)
-        time.sleep(0.5)
-        print('still here', flush=True)
-        sys.exit(rc)
-    ''')
-    r = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True, timeout=60,
-                       env={**os.environ, 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'})
+    r = run_failing_factory("ValueError('parameter checkpoint: give the policy checkpoint file')",
+                            "os.kill(os.getpid(), signal.SIGINT)\ntime.sleep(0.5)\nprint('still here', flush=True)\n"
+                            "sys.exit(rc)")
     assert r.returncode == 1, r.stdout + r.stderr
     assert 'still here' in r.stdout and 'KeyboardInterrupt' not in r.stderr, r.stderr
 
 
 def test_a_bug_in_the_factory_is_raised_with_its_traceback():
     """Not one of the startup errors and no signal: a bug, raised (exit 1 by Python), not logged as bad input."""
-    script = textwrap.dedent('''
-        import sys
-        from exact_ros.node_main import run_node
-
-        def factory():
-            raise RuntimeError('a bug while building')
-
-        sys.exit(run_node(factory, 'buggy'))
-    ''')
-    r = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True, timeout=60,
-                       env={**os.environ, 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'})
+    r = run_failing_factory("RuntimeError('a bug while building')")
     assert r.returncode == 1, r.stdout + r.stderr
     assert 'Traceback' in r.stderr and 'RuntimeError: a bug while building' in r.stderr, r.stderr
     assert 'start failed' not in r.stderr and 'stopped while starting' not in r.stderr, r.stderr
