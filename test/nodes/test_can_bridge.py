@@ -426,6 +426,23 @@ def test_sigterm_ends_the_node_process_with_a_final_neutral_frame(tmp_path):
     assert any(f.values == (NEUTRAL + 500,) * 4 for f in frames)
 
 
+def test_a_node_that_cannot_start_in_the_container_closes_the_bridge_built_before_it(tmp_path):
+    tag = uuid.uuid4().hex[:12]
+    log = tmp_path / 'proc.log'
+    proc = start_node('exact_ros', 'container', '-r', f'__ns:=/cbs{tag}', '-p', f'can_channel:=proc-{tag}-vbus',
+                      '-p', 'can_interface:=virtual', '-p', f'log_file:={log}', '-p', 'sensors:=none',
+                      '-p', 'jpeg_quality:=0',  # the simulated excavator's: must lie in [1, 100]
+                      prefix=['--node', 'exact_ros.nodes.can_bridge:CanBridge',
+                              '--node', 'exact_ros.nodes.sim_excavator:SimExcavator'])
+    out, _ = proc.communicate(timeout=30)
+    assert proc.returncode == 1, out
+    assert 'SimExcavator: start failed: parameter jpeg_quality: 0 must lie in [1, 100]' in out, out
+    assert 'Traceback' not in out, out
+    assert 'exit: final neutral frame sent' in out, out  # the bridge, built first, closed by the container
+    frames = _valve_frames(log)
+    assert frames and all(f.values == N4 for f in frames)
+
+
 def test_a_failed_configure_ends_the_autostarted_process_with_code_1():
     proc = start_node('exact_ros', 'can_bridge', '-r', f'__ns:=/cbf{uuid.uuid4().hex[:12]}',
                       '-p', 'dbc_file:=/nonexistent/excavator.dbc')

@@ -75,6 +75,8 @@ PARAMETERS: tuple[tuple[str, object, str], ...] = (
 _UNSET = {name: default for name, default, _ in PARAMETERS if name in (
     'envelope_min', 'envelope_max', 'slew_rate', 'watchdog_timeout_s', 'max_stamp_age_s', 'max_future_s',
     'rc_timeout_s', 'takeover_threshold')}
+#: a bad commissioning file, or any error at construction, is a failed start (exit 1): no bus was opened
+STARTUP_ERRORS = (Exception,)
 _RX_QUEUE = 1024  # frames of our ids waiting for the control tick (oldest dropped, counted)
 _MAX_RX_PER_TICK = 64  # frames handled per control tick (the RC sends 2 per 20 ms)
 
@@ -356,7 +358,7 @@ class CanBridge(LifecycleNode):
 def main(args=None) -> int:
     init(args)
     # a bad commissioning file: say which, exit 1; a signal while starting: no bus was opened, exit 0
-    node, rc = start(CanBridge, rclpy.logging.get_logger('can_bridge'), (Exception,))
+    node, rc = start(CanBridge, rclpy.logging.get_logger('can_bridge'), STARTUP_ERRORS)
     if node is None:
         return rc
     rc = 0

@@ -5,9 +5,13 @@
 
 Each ``--node`` is ``module:Class`` of an rclpy Node; parameters come from the ROS arguments (params files are
 keyed by node name). Lifecycle nodes whose ``autostart`` parameter is true are configured and activated
-(``exact_ros.node_main.autostart``). python-can's virtual bus only links the threads of one process, which is why
-the simulated excavator and the CAN bridge run together here off the machine (on the machine they talk over
-socketcan and run as separate processes).
+(``exact_ros.node_main.autostart``). Each node is built as a node's own main builds it (``node_main.build``): a
+SIGINT while one loads stops the start at once (exit 0); one of the module's ``STARTUP_ERRORS`` (bad parameters,
+a missing file: default ``ValueError``/``OSError``) is logged as ``start failed: ...`` (exit 1); the nodes built
+before it are closed (a bridge's final neutral frame) and destroyed either way.
+
+python-can's virtual bus only links the threads of one process, which is why the simulated excavator and the CAN
+bridge run together here off the machine (on the machine they talk over socketcan and run as separate processes).
 """
 
 from __future__ import annotations
@@ -16,16 +20,33 @@ import argparse
 import importlib
 import sys
 
+import rclpy.logging
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
-from exact_ros.node_main import autostart, init, shutdown_race, try_shutdown
+from exact_ros.node_main import autostart, build, init, shutdown_race, stopped_while_starting, try_shutdown
+
+#: what a node module raises for bad input at construction when it does not say (``STARTUP_ERRORS``)
+DEFAULT_STARTUP_ERRORS = (ValueError, OSError)
 
 
-def load_class(spec: str):
+def load_class(spec: str) -> tuple[type, tuple]:
+    """``module:Class`` -> (the class, its module's ``STARTUP_ERRORS``)."""
     module, _, name = spec.partition(':')
     if not name:
         raise ValueError(f'--node {spec!r}: expected module:Class')
-    return getattr(importlib.import_module(module), name)
+    mod = importlib.import_module(module)
+    return getattr(mod, name), getattr(mod, 'STARTUP_ERRORS', DEFAULT_STARTUP_ERRORS)
+
+
+def failed_start(cls: type, exc: BaseException, startup_errors: tuple, log) -> int:
+    """The exit code of a node that :func:`build` could not build: 0 for a signal, 1 for bad input; a bug raises."""
+    if stopped_while_starting(exc):
+        log.info(f'{cls.__name__}: stopped while starting ({type(exc).__name__}: {exc})')
+        return 0
+    if not isinstance(exc, startup_errors):
+        raise exc
+    log.error(f'{cls.__name__}: start failed: {exc}')
+    return 1
 
 
 def main(args=None) -> int:
@@ -37,12 +58,15 @@ def main(args=None) -> int:
     opts = parser.parse_args(own)
     classes = [load_class(s) for s in opts.node]
     init(['container', *ros_args])
+    log = rclpy.logging.get_logger('container')
     executor = SingleThreadedExecutor()
     nodes = []
     rc = 0
     try:
-        for cls in classes:
-            node = cls()
+        for cls, startup_errors in classes:
+            node, exc = build(cls)
+            if exc is not None:
+                return failed_start(cls, exc, startup_errors, log)
             nodes.append(node)
             executor.add_node(node)
             if not autostart(node):

@@ -77,6 +77,8 @@ from exact_ros.tf import RobotStatePublisher, camera_info_msg
 SOURCES = ('valve_topic', 'can', 'joint_target')
 RC_MODES = ('off', 'hold', 'on_ready')
 QOS_NAMES = ('best_effort', 'reliable')
+#: bad parameters or inputs at construction: logged as ``start failed``, exit 1 (here and in the ``container``)
+STARTUP_ERRORS = (ValueError, OSError, BagError, can.CanError)
 _D = SimMachineConfig()
 _MAX_RX_PER_POLL = 256
 #: (name, default, description with units, dynamic typing: the default is an empty list). All read-only; the
@@ -358,7 +360,7 @@ class SimExcavator(Node):
 
 
 def main(args=None) -> int:
-    return run_node(SimExcavator, 'sim_excavator', args, (ValueError, OSError, BagError, can.CanError))
+    return run_node(SimExcavator, 'sim_excavator', args, STARTUP_ERRORS)
 
 
 if __name__ == '__main__':
