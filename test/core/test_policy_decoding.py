@@ -8,13 +8,14 @@ import shutil
 import numpy as np
 import pytest
 import torch
+import yaml
 
 from exact.constants import NEUTRAL
 from exact.control.servo import ValveMap
 from exact.hydraulics import load_plant, plant_path
 from exact.policy.checkpoint import save_checkpoint
 from exact.policy.config import PolicyConfig
-from exact.policy.decoding import PROBE_FRACTIONS, adapt_runner, machine_decoding
+from exact.policy.decoding import PROBE_FRACTIONS, adapt_runner, machine_decoding, valve_only
 from exact.policy.export import load_policy
 from exact.policy.model.act import build_act
 from exact.policy.normalize import Normalizer, effective_lever, valve_counts
@@ -138,3 +139,31 @@ def test_exact_eval_decodes_every_valve_row_for_the_machine_model(tmp_path):
     assert adapted['machine_decoding']['machine_dead_zone']['bucket'] == pytest.approx(0.25, abs=0.01)
     l1 = [m['offline']['act']['action_l1_normalised'] for m in (plain, adapted)]
     assert l1[0] != pytest.approx(l1[1])  # the same model, other valve commands
+
+
+def test_a_cylinder_leak_is_not_read_as_the_valve(tmp_path):
+    # leaky_boom is the realistic plant plus a constant drift on boom and stick (also at neutral): its valves are
+    # the realistic plant's, so the decoding for it must keep the commands, as for the training plant itself
+    home = machine_decoding('realistic', dead_zone=DZ)
+    leaky = machine_decoding('leaky_boom', dead_zone=DZ)
+    np.testing.assert_allclose(leaky.machine_dead_zone, home.machine_dead_zone, atol=1e-12)
+    np.testing.assert_allclose(leaky.table_pos, home.table_pos, atol=1e-6)
+    np.testing.assert_allclose(leaky.table_neg, home.table_neg, atol=1e-6)
+    counts = NEUTRAL + np.array([[1900.0, -1400.0, 1600.0, -1800.0], [-2500.0, 1300.0, -1550.0, 1700.0]])
+    np.testing.assert_allclose(leaky(counts), home(counts), atol=1e-6)  # just past the dead zones: moving
+    assert np.all(np.abs(leaky(counts) - NEUTRAL) > np.abs(counts - NEUTRAL))  # the margin past the edge
+    # the library's own `leak` (what the pretest's fit finds on leaky_boom) added to the realistic plant: the same
+    spec = yaml.safe_load(plant_path('realistic').read_text())
+    at = next(i for i, e in enumerate(spec['effects']) if e.get('type') == 'noise')  # before the measurement stage
+    spec['effects'].insert(at, {'type': 'leak', 'joints': {'boom': {'drift': -0.004}, 'stick': {'drift': -0.003}}})
+    (tmp_path / 'leak.yaml').write_text(yaml.safe_dump(spec))
+    fitted = machine_decoding(tmp_path / 'leak.yaml', dead_zone=DZ)
+    np.testing.assert_allclose(fitted.machine_dead_zone, home.machine_dead_zone, atol=1e-12)
+    np.testing.assert_allclose(fitted.table_pos, home.table_pos, atol=1e-6)
+    np.testing.assert_allclose(fitted.table_neg, home.table_neg, atol=1e-6)
+
+
+def test_valve_only_needs_a_map_probed_from_neutral():
+    vm = ValveMap.probe(load_plant('realistic'), fractions=np.linspace(0.1, 1.0, 10))
+    with pytest.raises(ValueError, match='probed from neutral'):
+        valve_only(vm)

@@ -14,7 +14,9 @@ payload) on the training plant and on the machine's fitted model (``exact model 
 inverse with the machine's dead zones and a speed scaling per joint, direction and lever position in one map; a
 speed beyond the machine's top speed gives full command, and the smallest commands land ``DEAD_ZONE_MARGIN`` past
 the fitted dead-zone edge (an edge fitted a little too narrow would swallow them). Delays and lags are not
-compensated (a static map cannot); the pretest (``exact.policy.pretest``) shows what they cost.
+compensated (a static map cannot); the pretest (``exact.policy.pretest``) shows what they cost. Nor is a
+cylinder leak: both maps are the valve's own, the steady speed at neutral (a leak's drift) subtracted
+(:func:`valve_only`); the policy's closed loop holds a drifting joint, as it did on the training plant.
 
     dec = machine_decoding('fitted.yaml')            # training plant: realistic
     runner = adapt_runner(load_policy('runs/ship/export'), dec)
@@ -137,6 +139,19 @@ def _table(train: ValveMap, machine: ValveMap, j: int, sign: float, margin: floa
     return out
 
 
+def valve_only(vm: ValveMap) -> ValveMap:
+    """``vm`` less each joint's steady speed at neutral (its first fraction, 0): the speed the valve adds.
+
+    A leak (``leak``, the ``leaky_boom`` plugin) moves the joint whatever the valve does. Left in the map, the
+    probed curves start at the drift: the dead zone reads 0 and, against the drift, small speeds are reached only
+    past the dead-zone edge, so every small decoded command fell inside the machine's dead zone (campaign 16: the
+    shipped reach policy decoded for ``leaky_boom``'s fitted model 0/30 predicted). Exactly ``vm`` without a drift.
+    """
+    if vm.fractions[0] != 0.0:
+        raise ValueError(f'valve_only: the map must be probed from neutral (fraction 0), starts at {vm.fractions[0]}')
+    return ValveMap(vm.fractions, vm.speed_pos - vm.speed_pos[:, :1], vm.speed_neg - vm.speed_neg[:, :1])
+
+
 def machine_decoding(machine_model: str | Path | ValveModel, training_plant: str | Path | ValveModel = TRAINING_PLANT,
                      dead_zone: Sequence[float] | None = None, margin: float = DEAD_ZONE_MARGIN) -> MachineDecoding:
     """The decoding for ``machine_model`` (a fitted model YAML or plant) of a policy trained on ``training_plant``.
@@ -148,8 +163,8 @@ def machine_decoding(machine_model: str | Path | ValveModel, training_plant: str
     """
     m_model, m_name = load_valve_model(machine_model, 'machine_model')
     t_model, t_name = load_valve_model(training_plant, 'training_plant')
-    train = ValveMap.probe(t_model, fractions=PROBE_FRACTIONS)
-    machine = ValveMap.probe(m_model, fractions=PROBE_FRACTIONS)
+    train = valve_only(ValveMap.probe(t_model, fractions=PROBE_FRACTIONS))
+    machine = valve_only(ValveMap.probe(m_model, fractions=PROBE_FRACTIONS))
     if dead_zone is not None:
         dz = np.asarray(dead_zone, dtype=np.float64)
         if dz.shape != (N_JOINTS,) or np.any(np.abs(dz - train.dead_zone()) > 0.03):
