@@ -102,25 +102,34 @@ def stopped_while_starting(exc: BaseException) -> bool:
     return isinstance(exc, KeyboardInterrupt) or shutdown_race(exc)
 
 
-def start(factory: Callable[[], object], log, startup_errors: tuple = (ValueError, OSError)
-          ) -> tuple[object | None, int | None]:
-    """:func:`build` the node: ``(node, None)``, or ``(None, exit code)`` with the context shut down.
+#: what a node raises for bad input at construction when it does not say (a node module's ``STARTUP_ERRORS``)
+DEFAULT_STARTUP_ERRORS = (ValueError, OSError)
 
-    0 when a signal stopped the start (logged as info), 1 for one of ``startup_errors`` (logged as
-    ``start failed: ...``); any other error is raised: a bug, not bad input.
-    """
+
+def start_exit_code(exc: BaseException, log, startup_errors: tuple = DEFAULT_STARTUP_ERRORS, prefix: str = '') -> int:
+    """The exit code of a node :func:`build` could not build: 0 when a signal stopped the start (logged as info),
+    1 for one of ``startup_errors`` (logged as ``start failed: ...``); any other error is raised: a bug, not bad
+    input. Ask before :func:`try_shutdown` (see :func:`stopped_while_starting`)."""
+    if stopped_while_starting(exc):
+        log.info(f'{prefix}stopped while starting ({type(exc).__name__}: {exc})')
+        return 0
+    if not isinstance(exc, startup_errors):
+        raise exc
+    log.error(f'{prefix}start failed: {exc}')
+    return 1
+
+
+def start(factory: Callable[[], object], log, startup_errors: tuple = DEFAULT_STARTUP_ERRORS
+          ) -> tuple[object | None, int | None]:
+    """:func:`build` the node: ``(node, None)``, or ``(None, exit code)`` (:func:`start_exit_code`) with the context
+    shut down."""
     node, exc = build(factory)
     if exc is None:
         return node, None
-    stopped = stopped_while_starting(exc)
-    try_shutdown()
-    if stopped:
-        log.info(f'stopped while starting ({type(exc).__name__}: {exc})')
-        return None, 0
-    if not isinstance(exc, startup_errors):
-        raise exc
-    log.error(f'start failed: {exc}')
-    return None, 1
+    try:
+        return None, start_exit_code(exc, log, startup_errors)
+    finally:
+        try_shutdown()
 
 
 def autostart(node: Node) -> bool:
@@ -140,7 +149,7 @@ def autostart(node: Node) -> bool:
     return True
 
 
-def run_node(factory: Callable[[], Node], name: str, args=None, startup_errors: tuple = (ValueError, OSError),
+def run_node(factory: Callable[[], Node], name: str, args=None, startup_errors: tuple = DEFAULT_STARTUP_ERRORS,
              on_exit: Callable[[Node], None] | None = None) -> int:
     """Build the node with ``factory`` and spin it until shutdown; return the process exit code.
 

@@ -23,10 +23,15 @@ import sys
 import rclpy.logging
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
-from exact_ros.node_main import autostart, build, init, shutdown_race, stopped_while_starting, try_shutdown
-
-#: what a node module raises for bad input at construction when it does not say (``STARTUP_ERRORS``)
-DEFAULT_STARTUP_ERRORS = (ValueError, OSError)
+from exact_ros.node_main import (
+    DEFAULT_STARTUP_ERRORS,
+    autostart,
+    build,
+    init,
+    shutdown_race,
+    start_exit_code,
+    try_shutdown,
+)
 
 
 def load_class(spec: str) -> tuple[type, tuple]:
@@ -36,17 +41,6 @@ def load_class(spec: str) -> tuple[type, tuple]:
         raise ValueError(f'--node {spec!r}: expected module:Class')
     mod = importlib.import_module(module)
     return getattr(mod, name), getattr(mod, 'STARTUP_ERRORS', DEFAULT_STARTUP_ERRORS)
-
-
-def failed_start(cls: type, exc: BaseException, startup_errors: tuple, log) -> int:
-    """The exit code of a node that :func:`build` could not build: 0 for a signal, 1 for bad input; a bug raises."""
-    if stopped_while_starting(exc):
-        log.info(f'{cls.__name__}: stopped while starting ({type(exc).__name__}: {exc})')
-        return 0
-    if not isinstance(exc, startup_errors):
-        raise exc
-    log.error(f'{cls.__name__}: start failed: {exc}')
-    return 1
 
 
 def main(args=None) -> int:
@@ -66,7 +60,7 @@ def main(args=None) -> int:
         for cls, startup_errors in classes:
             node, exc = build(cls)
             if exc is not None:
-                return failed_start(cls, exc, startup_errors, log)
+                return start_exit_code(exc, log, startup_errors, prefix=f'{cls.__name__}: ')
             nodes.append(node)
             executor.add_node(node)
             if not autostart(node):
