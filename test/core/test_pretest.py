@@ -401,3 +401,28 @@ def test_loose_parameters_are_the_ones_the_jackknife_moves_by_their_own_size():
     v = spread_verdict(closed, [{'without': 'a'}, {'without': 'b'}], 0.7)
     assert v['done_steps'] == [191.4, 194.8, 792.6]
     assert 'steps to the task done 195, 793 (fitted: 191)' in spread_text({'episodes': 5, 'model_spread': v})
+
+
+def test_campaign_chunks_merge_into_one_row_per_machine_that_collect_reads(tmp_path):
+    """tools/merge_campaigns.py: chunks of starts summed per machine and excitation, a bad file named."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location('merge_campaigns', Path(__file__).resolve().parents[2]
+                                                  / 'tools/merge_campaigns.py')
+    merger = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(merger)
+    for name, ok, fit in (('a', 17, 17), ('b', 21, 20)):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / 'campaign.json').write_text(json.dumps([{
+            'machine': 'leaky_boom', 'excitation_s': 120.0, 'machine_success': [ok, 25], 'fitted_success': [fit, 25],
+            'decision': 'undecided', 'open_loop_passes': {'paper_eq1': False, 'fitted': True},
+            'steps_s': {'fit': 1.0}}]))
+    rows = merger.merge([tmp_path / 'a' / 'campaign.json', tmp_path / 'b' / 'campaign.json'], ['machine', 'fitted'])
+    assert len(rows) == 1 and rows[0]['machine_success'] == [38, 50] and rows[0]['fitted_success'] == [37, 50]
+    assert rows[0]['decision'] == 'undecided / undecided' and len(rows[0]['merged_from']) == 2
+    (tmp_path / 'm').mkdir()
+    (tmp_path / 'm' / 'campaign.json').write_text(json.dumps(rows))
+    got = _campaign_module().collect([f'x={tmp_path / "m"}'])
+    assert got[0]['truth'] == [38, 50] and got[0]['fitted'] == [37, 50] and got[0]['open_loop'] is True
+    with pytest.raises(SystemExit, match='nothing.json'):
+        merger.merge([tmp_path / 'nothing.json'], ['machine'])
