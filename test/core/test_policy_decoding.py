@@ -141,26 +141,74 @@ def test_exact_eval_decodes_every_valve_row_for_the_machine_model(tmp_path):
     assert l1[0] != pytest.approx(l1[1])  # the same model, other valve commands
 
 
-def test_a_cylinder_leak_is_not_read_as_the_valve(tmp_path):
-    # leaky_boom is the realistic plant plus a constant drift on boom and stick (also at neutral): its valves are
-    # the realistic plant's, so the decoding for it must keep the commands, as for the training plant itself
-    home = machine_decoding('realistic', dead_zone=DZ)
-    leaky = machine_decoding('leaky_boom', dead_zone=DZ)
-    np.testing.assert_allclose(leaky.machine_dead_zone, home.machine_dead_zone, atol=1e-12)
-    np.testing.assert_allclose(leaky.table_pos, home.table_pos, atol=1e-6)
-    np.testing.assert_allclose(leaky.table_neg, home.table_neg, atol=1e-6)
-    counts = NEUTRAL + np.array([[1900.0, -1400.0, 1600.0, -1800.0], [-2500.0, 1300.0, -1550.0, 1700.0]])
-    np.testing.assert_allclose(leaky(counts), home(counts), atol=1e-6)  # just past the dead zones: moving
-    assert np.all(np.abs(leaky(counts) - NEUTRAL) > np.abs(counts - NEUTRAL))  # the margin past the edge
-    # the library's own `leak` (what the pretest's fit finds on leaky_boom) added to the realistic plant: the same
+def _leak_plant(tmp_path, boom: float = -0.004, stick: float = -0.003):
+    """The realistic plant plus the library's own `leak` (what the pretest's fit finds on leaky_boom)."""
     spec = yaml.safe_load(plant_path('realistic').read_text())
     at = next(i for i, e in enumerate(spec['effects']) if e.get('type') == 'noise')  # before the measurement stage
-    spec['effects'].insert(at, {'type': 'leak', 'joints': {'boom': {'drift': -0.004}, 'stick': {'drift': -0.003}}})
-    (tmp_path / 'leak.yaml').write_text(yaml.safe_dump(spec))
-    fitted = machine_decoding(tmp_path / 'leak.yaml', dead_zone=DZ)
-    np.testing.assert_allclose(fitted.machine_dead_zone, home.machine_dead_zone, atol=1e-12)
-    np.testing.assert_allclose(fitted.table_pos, home.table_pos, atol=1e-6)
-    np.testing.assert_allclose(fitted.table_neg, home.table_neg, atol=1e-6)
+    spec['effects'].insert(at, {'type': 'leak', 'joints': {'boom': {'drift': boom}, 'stick': {'drift': stick}}})
+    path = tmp_path / f'leak_{boom}_{stick}.yaml'
+    path.write_text(yaml.safe_dump(spec))
+    return path
+
+
+def test_a_cylinder_leak_is_not_read_as_the_valve(tmp_path):
+    # leaky_boom is the realistic plant plus a constant drift on boom and stick (also at neutral): its valves are
+    # the realistic plant's, so without the hold the decoding for it must keep the commands, as for the training
+    # plant itself
+    home = machine_decoding('realistic', dead_zone=DZ)
+    for machine in ('leaky_boom', _leak_plant(tmp_path)):
+        leaky = machine_decoding(machine, dead_zone=DZ, hold_drift=False)
+        np.testing.assert_allclose(leaky.machine_dead_zone, home.machine_dead_zone, atol=1e-12)
+        np.testing.assert_allclose(leaky.table_pos, home.table_pos, atol=1e-6)
+        np.testing.assert_allclose(leaky.table_neg, home.table_neg, atol=1e-6)
+        assert np.all(leaky.hold == NEUTRAL) and np.all(leaky.drift == 0.0)
+        counts = NEUTRAL + np.array([[1900.0, -1400.0, 1600.0, -1800.0], [-2500.0, 1300.0, -1550.0, 1700.0]])
+        np.testing.assert_allclose(leaky(counts), home(counts), atol=1e-6)  # just past the dead zones: moving
+        assert np.all(np.abs(leaky(counts) - NEUTRAL) > np.abs(counts - NEUTRAL))  # the margin past the edge
+        # with the hold (the default) the same dead zones: the drift is not read as the valve either
+        held = machine_decoding(machine, dead_zone=DZ)
+        np.testing.assert_allclose(held.machine_dead_zone, home.machine_dead_zone, atol=1e-12)
+
+
+def _steady(model, counts: np.ndarray, steps: int = 60) -> np.ndarray:
+    """True steady joint speed (4,) of constant valve counts (4,) on ``model``."""
+    m = model.copy()
+    return m.predict_velocity(np.tile(counts, (steps, 1)), np.zeros((steps, 4)), 0.0)[-1]
+
+
+def test_the_decoding_holds_a_leaking_joint_where_the_policy_means_no_motion(tmp_path):
+    machine = load_plant('leaky_boom')  # the plugin: boom -0.004, stick -0.003 rad/s at neutral
+    assert np.allclose(_steady(machine, np.full(4, float(NEUTRAL))), [0.0, -0.004, -0.003, 0.0], atol=1e-9)
+    for spec in ('leaky_boom', _leak_plant(tmp_path, -0.0039, -0.0032)):  # the truth, a fit a little off
+        dec = machine_decoding(spec, dead_zone=DZ)
+        net = _steady(machine, dec(np.full((1, 4), float(NEUTRAL)))[0])
+        assert np.all(np.abs(net) < 3.5e-4), net  # the drift cancelled to under a tenth (fit off by up to 0.0002)
+        assert dec.hold[0] == NEUTRAL and dec.hold[3] == NEUTRAL  # joints without a drift stay at neutral
+        assert dec.hold[1] > NEUTRAL + 0.15 * NEUTRAL and dec.hold[2] < NEUTRAL - 0.18 * NEUTRAL  # past the edges
+        # inside the training dead zone the policy means no motion: the hold too
+        inside = NEUTRAL + np.array([[0.0, 0.1, -0.1, 0.0]]) * NEUTRAL
+        np.testing.assert_allclose(dec(inside)[0], dec.hold, atol=1e-9)
+        s = dec.summary()
+        assert s['drift_rad_s']['boom'] == pytest.approx(dec.drift[1], abs=1e-5) and s['hold_counts']['swing'] == NEUTRAL
+    # moving commands: the machine's speed (valve + drift) is the training plant's speed for the same counts
+    dec = machine_decoding('leaky_boom', dead_zone=DZ, margin=0.0)
+    home = load_plant('realistic')
+    for counts in (NEUTRAL + np.array([0.0, 3000.0, -4000.0, 0.0]), NEUTRAL + np.array([0.0, -3000.0, 4000.0, 0.0])):
+        np.testing.assert_allclose(_steady(machine, dec(counts[None])[0])[1:3], _steady(home, counts)[1:3], atol=2e-3)
+
+
+def test_without_a_drift_the_hold_changes_nothing():
+    for machine in ('worn', 'new', 'cold', 'heavy_bucket'):
+        held, plain = machine_decoding(machine, dead_zone=DZ), machine_decoding(machine, dead_zone=DZ, hold_drift=False)
+        assert np.all(held.hold == NEUTRAL) and np.all(held.drift == 0.0)
+        assert np.array_equal(held.table_pos, plain.table_pos) and np.array_equal(held.table_neg, plain.table_neg)
+
+
+def test_a_drift_too_fast_to_hold_is_refused_naming_the_model_and_joint(tmp_path):
+    fast = _leak_plant(tmp_path, -0.02, -0.003)
+    with pytest.raises(ValueError, match=r'leak_-0.02_-0.003.yaml.*boom -0.0200'):
+        machine_decoding(fast, dead_zone=DZ)
+    assert np.all(machine_decoding(fast, dead_zone=DZ, hold_drift=False).hold == NEUTRAL)  # left to the policy
 
 
 def test_valve_only_needs_a_map_probed_from_neutral():

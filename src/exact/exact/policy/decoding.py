@@ -14,9 +14,11 @@ payload) on the training plant and on the machine's fitted model (``exact model 
 inverse with the machine's dead zones and a speed scaling per joint, direction and lever position in one map; a
 speed beyond the machine's top speed gives full command, and the smallest commands land ``DEAD_ZONE_MARGIN`` past
 the fitted dead-zone edge (an edge fitted a little too narrow would swallow them). Delays and lags are not
-compensated (a static map cannot); the pretest (``exact.policy.pretest``) shows what they cost. Nor is a
-cylinder leak: both maps are the valve's own, the steady speed at neutral (a leak's drift) subtracted
-(:func:`valve_only`); the policy's closed loop holds a drifting joint, as it did on the training plant.
+compensated (a static map cannot); the pretest (``exact.policy.pretest``) shows what they cost. A cylinder
+leak is: both maps are the valve's own, the steady speed at neutral (a leak's drift) subtracted (:func:`valve_only`),
+and each command asks the machine's valve for the training plant's speed less the machine's drift, so where the
+policy means "no motion" the machine gets ``hold``, the command just past the dead-zone edge that cancels the drift
+(``hold_drift=False``: neutral, the drift left to the policy's loop; a drift over ``MAX_DRIFT`` is refused).
 
     dec = machine_decoding('fitted.yaml')            # training plant: realistic
     runner = adapt_runner(load_policy('runs/ship/export'), dec)
@@ -52,6 +54,9 @@ STILL = 1e-6
 #: dead zone does nothing (measured: the ``new`` stand-in's boom edge fitted at 0.1066 for 0.11 and, without a
 #: margin, the decoded policy stalled 0.3-0.4 m short of the cone in 10 of 10 starts).
 DEAD_ZONE_MARGIN = 0.01
+#: Largest steady drift at neutral [rad/s] the decoding holds against (twice the 0.005 rad/s the closed loop counts
+#: as standing still; ``leaky_boom`` drifts 0.004): a faster one is a machine to repair, not to decode for.
+MAX_DRIFT = 0.01
 
 
 def load_valve_model(spec: str | Path | ValveModel, what: str = 'machine_model') -> tuple[ValveModel, str]:
@@ -76,6 +81,8 @@ class MachineDecoding:
         table_pos, table_neg: (4, G) machine counts for training lever fractions ``GRID`` above / below neutral.
         training_dead_zone, machine_dead_zone: (4,) lever fraction where each joint starts to move (probed).
         training_speed, machine_speed: (2, 4) |steady speed| at full command above / below neutral [rad/s].
+        drift: (4,) the machine's steady speed at neutral less the training plant's [rad/s] (a leak; 0 without).
+        hold: (4,) machine counts for the policy's "no motion" (neutral, or the command cancelling ``drift``).
     """
 
     machine: str
@@ -86,6 +93,8 @@ class MachineDecoding:
     machine_dead_zone: np.ndarray
     training_speed: np.ndarray
     machine_speed: np.ndarray
+    drift: np.ndarray
+    hold: np.ndarray
 
     def __call__(self, counts: np.ndarray) -> np.ndarray:
         """Valve counts (..., 4) meant for the training plant -> counts for the machine (same shape)."""
@@ -98,7 +107,7 @@ class MachineDecoding:
             mag = np.abs(f[..., j])
             pos = np.interp(mag, GRID, self.table_pos[j])
             neg = np.interp(mag, GRID, self.table_neg[j])
-            out[..., j] = np.where(f[..., j] > 0, pos, np.where(f[..., j] < 0, neg, float(NEUTRAL)))
+            out[..., j] = np.where(f[..., j] > 0, pos, np.where(f[..., j] < 0, neg, float(self.hold[j])))
         return out
 
     def summary(self) -> dict[str, Any]:
@@ -112,7 +121,9 @@ class MachineDecoding:
                 'training_top_speed_rad_s': {'above_neutral': per_joint(self.training_speed[0]),
                                              'below_neutral': per_joint(self.training_speed[1])},
                 'machine_top_speed_rad_s': {'above_neutral': per_joint(self.machine_speed[0]),
-                                            'below_neutral': per_joint(self.machine_speed[1])}}
+                                            'below_neutral': per_joint(self.machine_speed[1])},
+                'drift_rad_s': {n: round(float(v), 5) for n, v in zip(JOINT_NAMES, self.drift)},
+                'hold_counts': {n: round(float(v), 1) for n, v in zip(JOINT_NAMES, self.hold)}}
 
 
 def _inverse(table: np.ndarray, fractions: np.ndarray, speed: np.ndarray, margin: float) -> np.ndarray:
@@ -128,15 +139,22 @@ def _inverse(table: np.ndarray, fractions: np.ndarray, speed: np.ndarray, margin
     return np.where(speed <= STILL, 0.0, np.where(speed >= env[-1] * (1 - 1e-9), 1.0, f))
 
 
-def _table(train: ValveMap, machine: ValveMap, j: int, sign: float, margin: float) -> np.ndarray:
-    """Machine counts (G,) for training lever fractions GRID in direction ``sign`` of joint ``j``."""
-    speed = np.interp(GRID, train.fractions, (train.speed_pos if sign > 0 else train.speed_neg)[j])  # signed
-    out = np.full(len(GRID), float(NEUTRAL))
+def _command(machine: ValveMap, j: int, target: np.ndarray, margin: float) -> np.ndarray:
+    """Machine counts giving the signed valve speeds ``target`` of joint ``j`` (neutral for none)."""
+    out = np.full(np.shape(target), float(NEUTRAL))
     for m_sign, m_table in ((1.0, machine.speed_pos[j]), (-1.0, machine.speed_neg[j])):
-        same_way = np.sign(m_table[-1]) * np.sign(speed) > 0  # this machine direction moves the joint that way
-        f = _inverse(m_table, machine.fractions, np.abs(speed), margin)
+        same_way = np.sign(m_table[-1]) * np.sign(target) > 0  # this machine direction moves the joint that way
+        f = _inverse(m_table, machine.fractions, np.abs(target), margin)
         out = np.where(same_way, NEUTRAL + m_sign * f * NEUTRAL, out)
     return out
+
+
+def _table(train: ValveMap, machine: ValveMap, j: int, sign: float, margin: float, drift: float,
+           hold: float) -> np.ndarray:
+    """Machine counts (G,) for training lever fractions GRID in direction ``sign`` of joint ``j``: the training
+    speed less the machine's ``drift``; ``hold`` where the training plant does not move."""
+    speed = np.interp(GRID, train.fractions, (train.speed_pos if sign > 0 else train.speed_neg)[j])  # signed
+    return np.where(np.abs(speed) <= STILL, hold, _command(machine, j, speed - drift, margin))
 
 
 def valve_only(vm: ValveMap) -> ValveMap:
@@ -153,18 +171,23 @@ def valve_only(vm: ValveMap) -> ValveMap:
 
 
 def machine_decoding(machine_model: str | Path | ValveModel, training_plant: str | Path | ValveModel = TRAINING_PLANT,
-                     dead_zone: Sequence[float] | None = None, margin: float = DEAD_ZONE_MARGIN) -> MachineDecoding:
+                     dead_zone: Sequence[float] | None = None, margin: float = DEAD_ZONE_MARGIN,
+                     hold_drift: bool = True) -> MachineDecoding:
     """The decoding for ``machine_model`` (a fitted model YAML or plant) of a policy trained on ``training_plant``.
 
     ``margin``: the smallest command lands this far past the machine model's dead-zone edge (``DEAD_ZONE_MARGIN``).
+
+    ``hold_drift``: cancel the machine's drift at neutral (a leak, up to ``MAX_DRIFT``) with the valve (the hold
+    command without margin: it must give the drift's speed, not more); False leaves the drift to the policy.
 
     ``dead_zone``: the policy's ``valve_dead_zone``; when given it must agree with the training plant's probed
     dead zones within 0.03 (else the training plant is not the one the policy was trained on: an error).
     """
     m_model, m_name = load_valve_model(machine_model, 'machine_model')
     t_model, t_name = load_valve_model(training_plant, 'training_plant')
-    train = valve_only(ValveMap.probe(t_model, fractions=PROBE_FRACTIONS))
-    machine = valve_only(ValveMap.probe(m_model, fractions=PROBE_FRACTIONS))
+    train_raw = ValveMap.probe(t_model, fractions=PROBE_FRACTIONS)
+    machine_raw = ValveMap.probe(m_model, fractions=PROBE_FRACTIONS)
+    train, machine = valve_only(train_raw), valve_only(machine_raw)
     if dead_zone is not None:
         dz = np.asarray(dead_zone, dtype=np.float64)
         if dz.shape != (N_JOINTS,) or np.any(np.abs(dz - train.dead_zone()) > 0.03):
@@ -178,14 +201,45 @@ def machine_decoding(machine_model: str | Path | ValveModel, training_plant: str
             raise ValueError(f'{name}: joints {still} do not move at full command; not a valve model of this machine')
     if not 0.0 <= margin < 0.2:
         raise ValueError(f'margin: {margin} is not a fraction of full command in [0, 0.2)')
-    pos = np.stack([_table(train, machine, j, 1.0, margin) for j in range(N_JOINTS)])
-    neg = np.stack([_table(train, machine, j, -1.0, margin) for j in range(N_JOINTS)])
+    drift = _drift(machine_raw, train_raw, m_name) if hold_drift else np.zeros(N_JOINTS)
+    hold = np.array([_hold(m_model, machine, j, -drift[j]) for j in range(N_JOINTS)])
+    pos = np.stack([_table(train, machine, j, 1.0, margin, drift[j], hold[j]) for j in range(N_JOINTS)])
+    neg = np.stack([_table(train, machine, j, -1.0, margin, drift[j], hold[j]) for j in range(N_JOINTS)])
 
     def tops(vm: ValveMap) -> np.ndarray:
         return np.abs(np.stack(vm.full_speed()))
 
     return MachineDecoding(m_name, t_name, pos, neg, train.dead_zone(), machine.dead_zone(), tops(train),
-                           tops(machine))
+                           tops(machine), drift, hold)
+
+
+def _hold(model: ValveModel, machine: ValveMap, j: int, target: float) -> float:
+    """Counts giving joint ``j`` the small valve speed ``target`` [rad/s] (neutral for 0), probed finely across the
+    dead-zone edge: the decoding's grid puts the edge to a probe step (0.005 of full command, 0.006 rad/s on the
+    stick, twice ``leaky_boom``'s drift), and the hold must give the drift's speed, not the first probed one."""
+    if target == 0.0:
+        return float(NEUTRAL)
+    m_sign, table = next((s, t) for s, t in ((1.0, machine.speed_pos[j]), (-1.0, machine.speed_neg[j]))
+                         if np.sign(t[-1]) * np.sign(target) > 0)
+    k = int(np.argmax(np.abs(table) > STILL))
+    fine = np.linspace(machine.fractions[max(k - 1, 0)], machine.fractions[min(k + 2, len(table) - 1)], 121)
+    vm = valve_only(ValveMap.probe(model, fractions=np.concatenate([[0.0], fine])))
+    env = np.maximum.accumulate(np.abs((vm.speed_pos if m_sign > 0 else vm.speed_neg)[j][1:]))
+    z = int(np.nonzero(env <= STILL)[0][-1]) if env[0] <= STILL else 0  # the last probe not yet moving
+    env, fine = env[z:], fine[z:]
+    keep = np.concatenate([[True], np.diff(env) > 0])
+    return float(NEUTRAL + m_sign * np.interp(abs(target), env[keep], fine[keep]) * NEUTRAL)
+
+
+def _drift(machine: ValveMap, train: ValveMap, name: str) -> np.ndarray:
+    """The machine's steady speed at neutral less the training plant's (4,) [rad/s]; over ``MAX_DRIFT`` an error."""
+    drift = machine.speed_pos[:, 0] - train.speed_pos[:, 0]
+    drift = np.where(np.abs(drift) <= STILL, 0.0, drift)
+    fast = [f'{JOINT_NAMES[j]} {drift[j]:+.4f}' for j in np.nonzero(np.abs(drift) > MAX_DRIFT)[0]]
+    if fast:
+        raise ValueError(f'machine_model {name}: drifts at neutral ({", ".join(fast)} rad/s) faster than the '
+                         f'{MAX_DRIFT} rad/s a decoding holds against: a leak to repair, not to decode for')
+    return drift
 
 
 def adapt_runner(runner: Any, decoding: MachineDecoding | None) -> Any:

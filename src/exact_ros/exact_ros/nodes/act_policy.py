@@ -51,8 +51,8 @@ PARAMETERS: tuple[tuple[str, object, str, bool], ...] = (
     ('autocast', 'auto', "numeric mode of the torch backend: 'auto' (bf16 only where the CPU/GPU has it natively and "
      "it times faster; the choice is logged), 'none' (fp32) or 'bfloat16'", True),
     ('machine_model', '', "fitted valve model (YAML, exact model fit) of the machine: valve commands decoded for "
-     "it, the same joint speeds as on the training plant (exact.policy.decoding); '' = the training plant's dead "
-     'zones', True),
+     "it, the same joint speeds as on the training plant, a drift at neutral (leak) held by the valve "
+     "(exact.policy.decoding); '' = the training plant's dead zones", True),
     ('device', 'cpu', "torch device ('cpu', 'cuda', 'cuda:1'); onnxruntime runs on the CPU", True),
     ('trigger', 'timer', "'timer': a step every 1/rate_hz; 'joints': one step per joint state, once every image "
      'stamped at or after it has arrived (lockstep with a simulator, lower latency)', True),

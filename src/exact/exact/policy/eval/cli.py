@@ -58,6 +58,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--machine-model', metavar='FILE', help='fitted valve model (YAML) of the machine: valve '
                         'commands decoded for it (same speeds as on the training plant; exact.policy.decoding); '
                         "default: the training plant's dead zones")
+    parser.add_argument('--no-hold-drift', action='store_true', help="with --machine-model: leave the model's drift "
+                        'at neutral (a cylinder leak) to the policy instead of holding it with the valve')
     parser.add_argument('--device', help='torch device (default: cpu)')
     parser.add_argument('--backend', choices=('torch', 'onnxruntime'), default='torch', help='inference runtime '
                         '(default torch, the reference; onnxruntime exports each policy in memory first)')
@@ -89,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
                            still_s=args.still_s, operator_reference=not args.no_operator_reference,
                            device=args.device or 'cpu', threads=args.threads, backend=args.backend,
                            autocast=args.autocast, input_size=args.input_size, machine_model=args.machine_model,
-                           act_execution=args.act_execution,
+                           hold_drift=not args.no_hold_drift, act_execution=args.act_execution,
                            progress=not args.no_progress)
     except (BagError, CheckpointError, ConfigError, FileNotFoundError, ValueError) as exc:
         print(f'exact eval: {exc}', file=sys.stderr)

@@ -197,7 +197,7 @@ def evaluate(checkpoint: str | Path | Sequence[str | Path], data: str | Path | S
              operator_reference: bool = True, device: str = 'cpu', threads: int | None = None,
              backend: str = 'torch', autocast: str | None = None, input_size: tuple[int, int] | None = None,
              machine_model: str | Path | None = None, act_execution: str | None = None, report: bool = True,
-             progress: bool = False) -> dict[str, Any]:
+             progress: bool = False, hold_drift: bool = True) -> dict[str, Any]:
     """Evaluate a checkpoint on its data by both protocols; write the metrics JSON, figures and report.
 
     Args:
@@ -225,6 +225,7 @@ def evaluate(checkpoint: str | Path | Sequence[str | Path], data: str | Path | S
             graph (``exact.policy.runtime.PolicyGraph``; frames of other sizes are resized to it first).
         machine_model: Fitted valve model (YAML) of the machine: every valve row decodes its commands for it
             (``exact.policy.decoding``; offline and closed loop); None: the training plant's decoding.
+        hold_drift: With ``machine_model``: hold the model's drift at neutral with the valve (False: leave it).
         act_execution: Execution spec of the 'act' row (as ``act_policy -p execution:=SPEC``, e.g.
             'ensemble:m=0.01'); None: the checkpoint's own (``temporal_ensemble_m`` and ``_mode``).
         report: Write the figures and ``report.html``.
@@ -250,7 +251,8 @@ def evaluate(checkpoint: str | Path | Sequence[str | Path], data: str | Path | S
                       act_execution=act_execution, device=device)
     decoding = None
     if machine_model and policy.checkpoint.config.action_mode == 'valve':
-        decoding = machine_decoding(machine_model, dead_zone=policy.checkpoint.config.valve_dead_zone)
+        decoding = machine_decoding(machine_model, dead_zone=policy.checkpoint.config.valve_dead_zone,
+                                    hold_drift=hold_drift)
     for row in rows:
         row.runtime = {'backend': backend, 'threads': threads, 'autocast': autocast, 'input_size': input_size}
         row.decoding = decoding if row.checkpoint.config.action_mode == 'valve' else None

@@ -368,7 +368,8 @@ def write_html(path: str | Path, metrics: dict[str, Any], figure_dir: str | Path
     dec = m.get('machine_decoding')
     if dec:
         info.append(('valve decoding', f'for the machine model {dec["machine_model"]} (trained on '
-                                       f'{dec["training_plant"]}; dead zones {dec["machine_dead_zone"]})'))
+                                       f'{dec["training_plant"]}; dead zones {dec["machine_dead_zone"]}; drift '
+                                       f'at neutral held {dec.get("drift_rad_s", "-")} rad/s)'))
     cfg = cl.get('config', {})
     if cfg.get('episodes'):
         starts = cl.get('start_states', {})

@@ -41,6 +41,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         'for the fitted model (act_policy -p machine_model:=fitted.yaml)')
     parser.add_argument('--training-plant', default='realistic', help='plant the demonstrations were recorded on, '
                         'the reference of --adapt (default realistic)')
+    parser.add_argument('--no-hold-drift', action='store_true', help="with --adapt: leave the fitted model's drift at "
+                        'neutral (a cylinder leak) to the policy instead of holding it with the valve')
     parser.add_argument('--spread', action='store_true', help="also run the policy on the fitted model's "
                         'jackknife models (refit without each fit episode): how far the parameter uncertainty moves '
                         'the predicted count (one more closed-loop row per fit episode)')
@@ -79,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         config = PretestConfig(model=args.model, rounds=args.rounds, episodes=args.episodes,
                                seed_base=args.seed_base, threshold=args.threshold, adapt=args.adapt,
-                               training_plant=args.training_plant,
+                               hold_drift=not args.no_hold_drift, training_plant=args.training_plant,
                                eq1=not args.no_eq1, truth=args.truth, signals=tuple(args.signal),
                                holdout=args.holdout, max_steps=args.max_steps, still_s=args.still_s,
                                render_resolution=args.render_resolution, backend=args.backend,

@@ -120,6 +120,7 @@ class PretestConfig:
         seed_base: Episode i starts from seed ``seed_base + i`` (``exact eval``'s default: the same starts).
         threshold: Success rate the policy needs for a go.
         adapt: Also run the policy decoded for the fitted model (``fitted_adapted``).
+        hold_drift: With ``adapt``: the decoding holds the fitted model's drift at neutral (a leak) with the valve.
         training_plant: The plant the policy's demonstrations were recorded on (the decoding's reference).
         eq1: Also run on Eq. 1 fitted to the same bags (``eq1``).
         truth: A plant to run as the machine itself (validation of the pretest; never part of a real one).
@@ -145,6 +146,7 @@ class PretestConfig:
     seed_base: int = 1_000_000
     threshold: float = 0.7
     adapt: bool = False
+    hold_drift: bool = True
     training_plant: str = TRAINING_PLANT
     eq1: bool = True
     truth: str | None = None
@@ -447,7 +449,8 @@ def closed_loop_rows(policy: Any, fitted: Path, eq1: Path | None, config: Pretes
     if config.adapt:
         if ckpt.config.action_mode != 'valve':
             raise ValueError(f'adapt: the policy outputs {ckpt.config.action_mode!r} actions, not valve commands')
-        decoding = machine_decoding(fitted, config.training_plant, dead_zone=ckpt.config.valve_dead_zone)
+        decoding = machine_decoding(fitted, config.training_plant, dead_zone=ckpt.config.valve_dead_zone,
+                                    hold_drift=config.hold_drift)
     runtime = {'backend': config.backend, 'threads': config.threads, 'autocast': None, 'input_size': None}
 
     def row(name: str, label: str, dec: Any = None) -> Row:

@@ -73,7 +73,9 @@ def _models_html(r: dict[str, Any]) -> list[str]:
     if dec:
         dz = [[html.escape(k)] + [_fmt(dec[k][j], 3) for j in JOINT_NAMES]
               for k in ('training_dead_zone', 'machine_dead_zone')]
-        parts.append(_table_html(['dead zone (probed)', *JOINT_NAMES], dz))
+        held = [[html.escape(k), *[_fmt(dec[k][j], d) for j in JOINT_NAMES]]
+                for k, d in (('drift_rad_s', 4), ('hold_counts', 0)) if k in dec]  # reports before the hold lack them
+        parts.append(_table_html(['dead zone (probed); drift at neutral held', *JOINT_NAMES], dz + held))
     if r.get('parameters'):
         rows = [[html.escape(n), _fmt(p['value'], 6), _fmt(p['std'], 6),
                  _fmt(100 * p['std'] / abs(p['value']), 1) if p['value'] else '-'] for n, p in r['parameters'].items()]
