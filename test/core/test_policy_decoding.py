@@ -189,7 +189,8 @@ def test_the_decoding_holds_a_leaking_joint_where_the_policy_means_no_motion(tmp
         inside = NEUTRAL + np.array([[0.0, 0.1, -0.1, 0.0]]) * NEUTRAL
         np.testing.assert_allclose(dec(inside)[0], dec.hold, atol=1e-9)
         s = dec.summary()
-        assert s['drift_rad_s']['boom'] == pytest.approx(dec.drift[1], abs=1e-5) and s['hold_counts']['swing'] == NEUTRAL
+        assert s['drift_rad_s']['boom'] == pytest.approx(dec.drift[1], abs=1e-5)
+        assert s['hold_counts']['swing'] == NEUTRAL
     # moving commands: the machine's speed (valve + drift) is the training plant's speed for the same counts
     dec = machine_decoding('leaky_boom', dead_zone=DZ, margin=0.0)
     home = load_plant('realistic')
