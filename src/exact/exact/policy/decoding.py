@@ -219,8 +219,12 @@ def _hold(model: ValveModel, machine: ValveMap, j: int, target: float) -> float:
     stick, twice ``leaky_boom``'s drift), and the hold must give the drift's speed, not the first probed one."""
     if target == 0.0:
         return float(NEUTRAL)
-    m_sign, table = next((s, t) for s, t in ((1.0, machine.speed_pos[j]), (-1.0, machine.speed_neg[j]))
-                         if np.sign(t[-1]) * np.sign(target) > 0)
+    ways = [(s, t) for s, t in ((1.0, machine.speed_pos[j]), (-1.0, machine.speed_neg[j]))
+            if np.sign(t[-1]) * np.sign(target) > 0]
+    if not ways:
+        raise ValueError(f'machine_model: no valve direction moves {JOINT_NAMES[j]} against its drift '
+                         f'({-target:+.4f} rad/s): not a valve model of this machine')
+    m_sign, table = ways[0]
     k = int(np.argmax(np.abs(table) > STILL))
     fine = np.linspace(machine.fractions[max(k - 1, 0)], machine.fractions[min(k + 2, len(table) - 1)], 121)
     vm = valve_only(ValveMap.probe(model, fractions=np.concatenate([[0.0], fine])))
